@@ -38,9 +38,7 @@ JOINT_PARENTS: tuple[int, ...] = (
 )  # fmt: skip
 
 #: The 24 bones as (parent, child) index pairs, for drawing and bone-length checks.
-BONES: tuple[tuple[int, int], ...] = tuple(
-    (p, c) for c, p in enumerate(JOINT_PARENTS) if p >= 0
-)
+BONES: tuple[tuple[int, int], ...] = tuple((p, c) for c, p in enumerate(JOINT_PARENTS) if p >= 0)
 
 
 class Confidence(IntEnum):

@@ -1,0 +1,328 @@
+"""Kinectron recording JSON (Kinect v2, 25 joints; ``kinectron/kinectron``).
+
+A JSON array of body records::
+
+    {bodyIndex, tracked, trackingId (string), leftHandState, rightHandState,
+     joints[25] {cameraX, cameraY, cameraZ (m), depthX, depthY, colorX, colorY (0..1),
+                 orientationW, orientationX, orientationY, orientationZ},
+     record_startime (epoch ms), record_timestamp (ms since the start)}
+
+Records with the same ``record_timestamp`` are the bodies of one frame; time stamps are
+irregular (1 to 167 ms apart in the real sample). The format has no per-joint tracking state:
+every joint with three numbers is ``TRACKED``; a joint whose coordinates are ``null`` is
+``MISSING`` (NaN). Camera space is Kinect v2's, already the frame of
+:class:`~studio.skeleton.model.Recording`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from itertools import chain
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from studio.errors import RecordingFormatError
+from studio.skeleton.model import JOINT_NAMES, N_JOINTS, Confidence, Recording, Source
+from studio.skeleton.readers._common import (
+    MAX_ABS_COORD_M,
+    assemble,
+    atomic_write,
+    check_writable,
+    observations,
+)
+from studio.skeleton.readers._json import describe, is_number, load_json
+
+_AXES = ("cameraX", "cameraY", "cameraZ")
+_NUMBER_TYPES = frozenset({float, int, type(None)})
+#: What the writer puts in the fields the studio does not keep.
+_ZERO_JOINT: dict[str, float | None] = {
+    "depthX": 0, "depthY": 0, "colorX": 0, "colorY": 0,
+    "cameraX": None, "cameraY": None, "cameraZ": None,
+    "orientationX": 0, "orientationY": 0, "orientationZ": 0, "orientationW": 0,
+}  # fmt: skip
+
+
+def read_kinectron(data: bytes, path: str) -> Recording:
+    """Parse a Kinectron recording.
+
+    Parameters
+    ----------
+    data
+        The file's content (already decompressed).
+    path
+        Name used in error messages and in the :class:`~studio.skeleton.model.Source`.
+
+    Returns
+    -------
+    Recording
+        ``times`` ``(T,)`` s = distinct ``record_timestamp`` / 1000; one body per ``trackingId``
+        (kept as a string), positions ``(T, 25, 3)`` metres. Records with ``tracked: false`` are
+        skipped (their time stamp still makes a frame).
+
+    Raises
+    ------
+    RecordingFormatError
+        Naming the JSON field (``[12].joints[3].cameraX``) for a missing or non-numeric field,
+        a coordinate beyond 100 m, a joint count other than 25, time stamps that go backwards, or
+        one trackingId twice at one time stamp.
+    """
+    records = load_json(data, path)
+    if not isinstance(records, list):
+        raise RecordingFormatError(
+            path, f"expected a JSON array of body records, got {describe(records)}", field="$"
+        )
+    if not records:
+        raise RecordingFormatError(path, "the recording holds no body records", field="$")
+
+    # Record-level checks: a few hundred records, so a plain loop is cheap; the 25 x 3 joint
+    # coordinates per record are gathered in one comprehension and converted by numpy.
+    stamps = np.empty(len(records))
+    used: list[int] = []
+    ids: list[str] = []
+    for k, rec in enumerate(records):
+        if not isinstance(rec, dict):
+            raise RecordingFormatError(
+                path, f"expected a body record (object), got {describe(rec)}", field=f"[{k}]"
+            )
+        stamp = rec.get("record_timestamp")
+        if not is_number(stamp):
+            raise RecordingFormatError(
+                path,
+                f"expected a number (ms since the recording started), got {describe(stamp)}",
+                field=f"[{k}].record_timestamp",
+            )
+        try:
+            stamps[k] = float(stamp)
+        except OverflowError:
+            stamps[k] = np.inf
+        if not np.isfinite(stamps[k]):
+            raise RecordingFormatError(
+                path, "time stamp is not a finite number", field=f"[{k}].record_timestamp"
+            )
+        tracked = rec.get("tracked", True)
+        if not isinstance(tracked, bool):
+            raise RecordingFormatError(
+                path, f"expected true or false, got {describe(tracked)}", field=f"[{k}].tracked"
+            )
+        if not tracked:
+            continue
+        tid = rec.get("trackingId")
+        if isinstance(tid, bool) or not isinstance(tid, str | int) or tid == "":
+            raise RecordingFormatError(
+                path,
+                f"expected a tracking id (string), got {describe(tid)}",
+                field=f"[{k}].trackingId",
+            )
+        joints = rec.get("joints")
+        if not isinstance(joints, list):
+            raise RecordingFormatError(
+                path,
+                f"expected an array of 25 joints, got {describe(joints)}",
+                field=f"[{k}].joints",
+            )
+        if len(joints) != N_JOINTS:
+            raise RecordingFormatError(
+                path,
+                f"expected {N_JOINTS} joints (Kinect v2), got {len(joints)}",
+                field=f"[{k}].joints",
+            )
+        used.append(k)
+        ids.append(str(tid))
+
+    step = np.diff(stamps)
+    back = np.flatnonzero(step < 0)
+    if back.size:
+        k = int(back[0]) + 1
+        raise RecordingFormatError(
+            path,
+            f"time goes backwards ({stamps[k - 1]!r} ms then {stamps[k]!r} ms); expected "
+            "non-decreasing record_timestamp",
+            field=f"[{k}].record_timestamp",
+        )
+    frame_of_record = np.concatenate(([0], np.cumsum(step > 0)))
+    times = stamps[np.concatenate(([True], step > 0))] / 1000.0
+    frame_index = frame_of_record[np.asarray(used, dtype=np.intp)]
+    seen: set[tuple[int, str]] = set()
+    for a, pair in enumerate(zip(frame_index.tolist(), ids, strict=True)):
+        if pair in seen:
+            raise RecordingFormatError(
+                path,
+                f"trackingId {pair[1]} appears twice at one time stamp",
+                field=f"[{used[a]}].trackingId",
+            )
+        seen.add(pair)
+
+    positions, confidence = _camera_points(records, used, path)
+    bodies = assemble(times, frame_index, ids, positions, confidence)
+    metadata: dict[str, str] = {}
+    first = records[used[0]] if used else records[0]
+    start_ms = first.get("record_startime")
+    if is_number(start_ms):
+        metadata["record_startime_ms"] = repr(start_ms)
+    return Recording(
+        times=times,
+        bodies=bodies,
+        source=Source(
+            path=str(path),
+            format="kinectron",
+            notes=(
+                "no per-joint tracking state in the format: joints with values are TRACKED",
+                "time stamps are record_timestamp / 1000 (irregular)",
+            ),
+        ),
+        metadata=metadata,
+    )
+
+
+def _camera_points(records: list[Any], used: list[int], path: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(N, 25, 3)`` positions and ``(N, 25)`` confidence of the used records."""
+    n = len(used)
+    if n == 0:
+        return np.empty((0, N_JOINTS, 3)), np.empty((0, N_JOINTS), dtype=np.uint8)
+    try:
+        points = [
+            (j["cameraX"], j["cameraY"], j["cameraZ"]) for k in used for j in records[k]["joints"]
+        ]
+    except (KeyError, TypeError):
+        points = None
+    if points is not None and set(map(type, chain.from_iterable(points))) <= _NUMBER_TYPES:
+        try:
+            flat = np.array(points, dtype=np.float64)  # None -> NaN
+        except OverflowError:  # an integer beyond float range
+            flat = None
+        if flat is not None:
+            positions = flat.reshape(n, N_JOINTS, 3)
+            bad = np.abs(positions) > MAX_ABS_COORD_M  # NaN compares False: nulls pass here
+            if not bad.any():
+                finite = np.isfinite(positions).all(axis=2)
+                positions[~finite] = np.nan
+                confidence = np.where(finite, Confidence.TRACKED, Confidence.MISSING).astype(
+                    np.uint8
+                )
+                return positions, confidence
+    _locate_bad_point(records, used, path)
+    raise RecordingFormatError(path, "joint coordinates could not be converted to numbers")
+
+
+def _locate_bad_point(records: list[Any], used: list[int], path: str) -> None:
+    """Slow path: raise for the first joint coordinate that is missing, non-numeric or absurd."""
+    for k in used:
+        for j, joint in enumerate(records[k]["joints"]):
+            where = f"[{k}].joints[{j}]"
+            if not isinstance(joint, dict):
+                raise RecordingFormatError(
+                    path, f"expected a joint object, got {describe(joint)}", field=where
+                )
+            for axis in _AXES:
+                if axis not in joint:
+                    raise RecordingFormatError(
+                        path, f"joint {JOINT_NAMES[j]} has no {axis}", field=f"{where}.{axis}"
+                    )
+                value = joint[axis]
+                if value is None:
+                    continue
+                if not is_number(value):
+                    raise RecordingFormatError(
+                        path,
+                        f"expected a number (metres) or null, got {describe(value)}",
+                        field=f"{where}.{axis}",
+                    )
+                try:
+                    ok = abs(float(value)) <= MAX_ABS_COORD_M
+                except OverflowError:
+                    ok = False
+                if not ok:
+                    raise RecordingFormatError(
+                        path,
+                        f"joint {JOINT_NAMES[j]} {axis} = {describe(value)} m; expected a "
+                        f"coordinate within ±{MAX_ABS_COORD_M:g} m",
+                        field=f"{where}.{axis}",
+                    )
+
+
+def dumps_kinectron(recording: Recording) -> bytes:
+    """The Kinectron JSON of a recording.
+
+    One record per body present in a frame (frame-major), ``record_timestamp`` = time in ms
+    (an integer when the time is a whole number of ms within 1 ns, otherwise a float). Joints
+    that are ``MISSING`` or have a NaN coordinate are written with ``null`` coordinates (and read
+    back as ``MISSING``/NaN); every other joint reads back ``TRACKED`` (the format has no
+    state, so ``INFERRED`` is lost). Coordinates are written with :func:`repr` precision and read
+    back bit for bit. Depth/colour coordinates, orientations and hand states are written as 0;
+    ``record_startime`` comes from ``metadata["record_startime_ms"]`` when present, else 0.
+
+    Raises
+    ------
+    DataError
+        For a recording that cannot be written (no frames, coordinates beyond 100 m).
+    """
+    check_writable(recording, "Kinectron")
+    start: float | int = 0
+    raw_start = recording.metadata.get("record_startime_ms")
+    if raw_start is not None:
+        try:
+            start = json.loads(raw_start)
+        except ValueError:
+            start = 0
+        if not is_number(start):
+            start = 0
+    by_frame: dict[int, list[int]] = {}
+    for f, b in observations(recording):
+        by_frame.setdefault(f, []).append(b)
+    null_joints = [dict(_ZERO_JOINT, cameraX=None, cameraY=None, cameraZ=None)] * N_JOINTS
+    records: list[dict[str, Any]] = []
+    for f in range(recording.n_frames):
+        ms = float(recording.times[f]) * 1000.0
+        stamp: float | int = round(ms) if abs(ms - round(ms)) < 1e-6 else ms
+        if f not in by_frame:
+            # A frame without bodies: an untracked record keeps its time stamp in the file.
+            records.append(
+                {
+                    "bodyIndex": 0,
+                    "tracked": False,
+                    "trackingId": "0",
+                    "leftHandState": 0,
+                    "rightHandState": 0,
+                    "joints": null_joints,
+                    "record_startime": start,
+                    "record_timestamp": stamp,
+                }
+            )
+            continue
+        for b in by_frame[f]:
+            records.append(_record(recording, f, b, stamp, start))
+    return json.dumps(records, separators=(",", ":"), allow_nan=False).encode("utf-8")
+
+
+def _record(
+    recording: Recording, f: int, b: int, stamp: float | int, start: float | int
+) -> dict[str, Any]:
+    """The Kinectron record of body ``b`` in frame ``f``."""
+    body = recording.bodies[b]
+    pos = body.positions[f].tolist()
+    ok = np.isfinite(body.positions[f]).all(axis=1) & (body.confidence[f] > 0)
+    joints = []
+    for j in range(N_JOINTS):
+        x, y, z = pos[j] if ok[j] else (None, None, None)
+        joints.append(dict(_ZERO_JOINT, cameraX=x, cameraY=y, cameraZ=z))
+    return {
+        "bodyIndex": b,
+        "tracked": True,
+        "trackingId": body.body_id,
+        "leftHandState": 0,
+        "rightHandState": 0,
+        "joints": joints,
+        "record_startime": start,
+        "record_timestamp": stamp,
+    }
+
+
+def write_kinectron(path: str | os.PathLike[str], recording: Recording) -> Path:
+    """Write ``recording`` as Kinectron JSON (gzipped when ``path`` ends in ``.gz``); atomic.
+
+    See :func:`dumps_kinectron` for what the format keeps.
+    """
+    return atomic_write(path, dumps_kinectron(recording))

@@ -1,0 +1,67 @@
+"""``inspect_recording`` and ``format_inspect``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from studio.errors import RecordingFormatError
+from studio.skeleton.inspect import INSPECT_KEYS, format_inspect, inspect_recording
+
+DEFAULT = Path(__file__).resolve().parents[2] / "sessions" / "default"
+
+
+def test_default_c_shape_summary() -> None:
+    s = inspect_recording(DEFAULT / "c_shape.json.gz")
+    assert tuple(s) == INSPECT_KEYS
+    json.dumps(s, allow_nan=False)
+    assert s["format"] == "kinectron" and s["joints"] == 25
+    assert s["rate_hz"] == pytest.approx(30.0, abs=0.5)
+    assert s["frames"] > 1000 and s["duration_s"] == pytest.approx(s["frames"] / 30.0, rel=0.01)
+    assert {"id", "frames"} == set(s["bodies"][0])
+    assert set(s["confidence"]) == {"tracked", "inferred", "missing"}
+    assert sum(s["confidence"].values()) == pytest.approx(1.0)
+    assert s["floor"]["method"] == "fit" and s["floor"]["ok"] is True
+    assert set(s["floor"]) == {"method", "height_m", "tilt_deg", "ok"}
+    assert (
+        set(s["ground_track"]) == {"length_m", "bbox_m"} and len(s["ground_track"]["bbox_m"]) == 4
+    )
+    walks = [g for g in s["segments"] if g["activity"] == "walking"]
+    assert len(walks) == 9  # five demonstrations and four walks back
+    assert all(set(g) == {"start_s", "end_s", "activity"} for g in s["segments"])
+    text = format_inspect(s)
+    assert len(text.splitlines()) == 7 + len(s["segments"])
+    assert "floor       fit" in text and "walking" in text
+
+
+def test_real_kinectron_fallback_and_given_values(real) -> None:
+    s = inspect_recording(real.kinectron)
+    assert s["floor"]["method"] == "default" and s["floor"]["ok"] is False
+    assert s["confidence"]["tracked"] == 1.0  # the format has no per-joint state
+    assert [g["activity"] for g in s["segments"]] == ["standing"]
+    g = inspect_recording(real.kinectron, sensor_height_m=1.2, tilt_deg=5.0)
+    assert g["floor"] == {
+        "method": "given",
+        "height_m": 1.2,
+        "tilt_deg": pytest.approx(5.0),
+        "ok": True,
+    }
+    assert "not trustworthy" in format_inspect(s)
+
+
+def test_real_azure_and_bvh(real) -> None:
+    a = inspect_recording(real.azure)
+    assert a["format"] == "k4abt_csv" and a["floor"]["method"] == "fit"
+    assert 0.0 < a["confidence"]["inferred"] < 0.2
+    b = inspect_recording(real.bvh)
+    assert b["format"] == "bvh" and 14.0 < b["ground_track"]["length_m"] < 16.0
+    assert b["rate_hz"] == pytest.approx(120.0, rel=0.01)
+
+
+def test_bad_file_is_a_recording_format_error(tmp_path: Path) -> None:
+    bad = tmp_path / "x.json"
+    bad.write_text("[1, 2")
+    with pytest.raises(RecordingFormatError):
+        inspect_recording(bad)

@@ -1,0 +1,103 @@
+"""Segmentation: activities per frame, demonstrations, operator boundaries, real files."""
+
+from __future__ import annotations
+
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from studio.errors import ConfigError
+from studio.skeleton.readers import read_recording
+from studio.skeleton.segment import (
+    Analysis,
+    SegmentOptions,
+    analyse_recording,
+    count_steps,
+    demonstrations_from_file,
+    split_demonstrations,
+)
+from studio.skeleton.synth import GroundTruth, c_shape_path, straight_line_path, synthesize
+
+DEFAULT = Path(__file__).resolve().parents[2] / "sessions" / "default"
+
+
+@cache
+def case(shape: str, seed: int, n_walks: int = 5) -> tuple[Analysis, GroundTruth]:
+    path = straight_line_path() if shape == "line" else c_shape_path()
+    rec, truth = synthesize(path, n_walks=n_walks, seed=seed)
+    return analyse_recording(rec), truth
+
+
+def assert_matches(an: Analysis, truth: GroundTruth, tol_s: float = 0.3) -> None:
+    assert len(an.demonstrations) == len(truth.walks)
+    for seg, (a, b) in zip(an.demonstrations, truth.walks, strict=True):
+        assert seg.activity == "walking"
+        assert abs(seg.start_s - a) < tol_s and abs(seg.end_s - b) < tol_s
+        assert seg.steps >= 2 and seg.distance_m > 1.5
+
+
+@pytest.mark.parametrize("shape", ["line", "c"])
+@pytest.mark.parametrize("seed", [21, 22, 23])
+def test_five_walks_become_five_demonstrations(shape: str, seed: int) -> None:
+    an, truth = case(shape, seed)
+    assert_matches(an, truth)
+    acts = {s.activity for s in an.segments}
+    assert {"walking", "standing", "turning"} <= acts
+    # Walks and turns alternate with standing: every return walk is found too.
+    walks = [s for s in an.segments if s.activity == "walking"]
+    assert len(walks) == 2 * len(truth.walks) - 1
+
+
+@pytest.mark.parametrize("name", ["straight_line.skeleton", "c_shape.json.gz"])
+def test_default_recordings_hold_five_demonstrations(name: str) -> None:
+    demos = demonstrations_from_file(DEFAULT / name)
+    assert len(demos) == 5
+    for t, xy in demos:
+        assert t.ndim == 1 and xy.shape == (t.size, 2) and np.isfinite(xy).all()
+        assert np.all(np.diff(t) > 0)
+        length = np.sum(np.linalg.norm(np.diff(xy, axis=0), axis=1))
+        assert (2.3 if name.startswith("straight") else 3.4) < length < 4.5
+
+
+def test_return_walks_kept_on_request_and_boundaries_override() -> None:
+    an, _truth = case("line", 21)
+    keep = split_demonstrations(an.segments, an.track, returns="keep")
+    assert len(keep) == 9
+    bounds = [(1.0, 3.0), (10.0, 12.5)]
+    over = split_demonstrations(an.segments, an.track, boundaries=bounds)
+    assert [(s.start_s, s.end_s) for s in over] == bounds
+    with pytest.raises(ConfigError, match="outside the recording"):
+        split_demonstrations(an.segments, an.track, boundaries=[(0.0, 1e4)])
+    with pytest.raises(ConfigError, match="start < end"):
+        split_demonstrations(an.segments, an.track, boundaries=[(3.0, 2.0)])
+    again = analyse_recording(
+        synthesize(straight_line_path(), n_walks=5, seed=21)[0], boundaries=bounds
+    )
+    assert len(again.demonstration_tracks()) == 2
+
+
+def test_steps_are_counted_with_a_dead_band() -> None:
+    t = np.linspace(0, 3, 91)
+    assert count_steps(0.3 * np.sin(2 * np.pi * 1.0 * t)) == 6
+    assert count_steps(0.05 * np.sin(2 * np.pi * 1.0 * t)) == 0  # shuffling on the spot
+    assert count_steps(np.array([0.0, 0.2, 0.2, 0.0])) == 1
+
+
+def test_segment_options_are_checked() -> None:
+    with pytest.raises(ConfigError, match="walk_off_m_s < walk_on_m_s"):
+        SegmentOptions(walk_on_m_s=0.1, walk_off_m_s=0.2)
+    with pytest.raises(ConfigError, match="returns"):
+        SegmentOptions(returns="maybe")  # type: ignore[arg-type]
+
+
+def test_real_files_are_segmented_sensibly(real) -> None:
+    stand = analyse_recording(read_recording(real.kinectron))
+    assert [s.activity for s in stand.segments] == ["standing"]
+    assert stand.demonstrations == ()
+    squat = analyse_recording(read_recording(real.azure))
+    assert all(s.activity != "walking" for s in squat.segments)
+    walk = analyse_recording(read_recording(real.bvh))
+    (demo,) = walk.demonstrations
+    assert demo.duration_s > 8.0 and demo.steps >= 10 and 14.0 < demo.distance_m < 16.0

@@ -1,0 +1,43 @@
+"""Learning core: GMM by EM, GMR, DMPs and the two skills of the seeds; arrays only.
+
+Public API (stable)::
+
+    fit_gmm(X, n_components, *, seed=0, reg=1e-6, tol=1e-4, max_iter=200, init="kmeans")
+        -> GaussianMixture
+    GaussianMixture(priors=..., means=..., covariances=...)
+    gmr(model, x, *, in_dims, out_dims, covariance="exact") -> (mean (N, O), cov (N, O, O))
+    fit_dmp(demo, *, dt | t, n_basis, stiffness, damping, alpha, scaling) -> DMP
+    DMP.rollout(start, goal, tau, dt, *, t_end, start_velocity) -> Rollout
+    fit_dmp_gmr(demos, n_components, *, dt | times, stiffness, ...) -> DmpGmrSkill
+    DmpGmrSkill.rollout(start, goal, tau, dt, ...) -> Rollout (path, covariance, ...)
+    fit_trajectory_gmr(demos, n_components, *, dt | times, pca, ...) -> TrajectoryGmr
+    select_n_components(data, candidates, *, method="heldout", ...) -> ModelSelection
+    fit_pca(X, n_components) -> PCA
+
+This package imports nothing from the rest of the studio except :mod:`studio.errors`.
+See ``docs/learning.md`` for the formulation and every pinned choice.
+"""
+
+from studio.learn.dmp import DMP, Rollout, fit_dmp
+from studio.learn.gmm import GaussianMixture, fit_gmm
+from studio.learn.gmr import gmr
+from studio.learn.pca import PCA, fit_pca
+from studio.learn.select import ModelSelection, select_n_components
+from studio.learn.skills import DmpGmrSkill, TrajectoryGmr, fit_dmp_gmr, fit_trajectory_gmr
+
+__all__ = [
+    "DMP",
+    "PCA",
+    "DmpGmrSkill",
+    "GaussianMixture",
+    "ModelSelection",
+    "Rollout",
+    "TrajectoryGmr",
+    "fit_dmp",
+    "fit_dmp_gmr",
+    "fit_gmm",
+    "fit_pca",
+    "fit_trajectory_gmr",
+    "gmr",
+    "select_n_components",
+]

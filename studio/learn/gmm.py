@@ -1,0 +1,584 @@
+"""Gaussian mixture models with full covariances, fitted by EM (seed 1, eq. 9–13).
+
+The density is
+
+    p(x) = Σ_k π_k N(x; μ_k, Σ_k),   N(x; μ, Σ) = exp(−½ (x − μ)ᵀ Σ⁻¹ (x − μ)) / √((2π)^D |Σ|)
+
+(seed 1's eq. 11 normaliser √(8π³|Ξ|) is the D = 3 case). Everything is computed in the log domain:
+log N uses a Cholesky factor L (Σ = L Lᵀ), log|Σ| = 2 Σ log L_ii and the Mahalanobis term is
+‖L⁻¹(x − μ)‖²; responsibilities are normalised with a max-subtracted log-sum-exp,
+
+    log Σ_k exp(a_k) = m + log Σ_k exp(a_k − m),   m = max_k a_k,
+
+so the largest term is exp(0) = 1 and nothing underflows however far a point lies. Columns are
+rescaled before any factorisation (EM works on standardised data; a given model factorises
+D⁻¹ΣD⁻¹ with D = diag(√max_k Σ_k,jj)), so a column in micrometres next to one in kilometres costs no
+precision. Results are always reported in the caller's units.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from studio.errors import ConfigError, DataError
+
+FloatArray = NDArray[np.float64]
+InitMethod = Literal["kmeans", "random"]
+
+_LOG_2PI = math.log(2.0 * math.pi)
+#: Smallest variance (in standardised units, i.e. relative to each column's variance) that EM
+#: lets a covariance have, whatever ``reg`` is: keeps every Cholesky factor well defined.
+_VAR_FLOOR = 1e-10
+#: A component whose total responsibility falls below this many points is "empty" and re-seeded.
+_EMPTY = 1e-8
+_LLOYD_MAX_ITER = 100
+
+
+def as_matrix(X: ArrayLike, name: str = "X") -> FloatArray:
+    """``X`` as a finite float64 array of shape (N, D), N ≥ 1, D ≥ 1; :class:`DataError` if not."""
+    try:
+        A = np.array(X, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise DataError(f"{name} is not a numeric array: {exc}") from None
+    if A.ndim != 2 or A.shape[0] < 1 or A.shape[1] < 1:
+        raise DataError(f"{name} must have shape (N, D) with N, D >= 1, got {A.shape}")
+    if not np.all(np.isfinite(A)):
+        raise DataError(f"{name} contains NaN or infinite values")
+    return A
+
+
+def logsumexp_rows(a: FloatArray) -> FloatArray:
+    """log Σ_k exp(a[n, k]) for each row n of ``a`` (N, K), max-subtracted (never over/underflows).
+
+    Rows that are entirely −inf give −inf.
+    """
+    m = np.max(a, axis=1, keepdims=True)
+    m = np.where(np.isfinite(m), m, 0.0)
+    with np.errstate(divide="ignore"):
+        out = np.log(np.sum(np.exp(a - m), axis=1)) + m[:, 0]
+    return out
+
+
+def _cholesky(covs: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Cholesky factors of a stack (K, D, D); a factor that fails gets a growing diagonal jitter.
+
+    Returns ``(L, covs_used)``; ``covs_used`` differs from ``covs`` only where jitter was needed.
+    Raises :class:`DataError` if a covariance cannot be made positive definite.
+    """
+    try:
+        return np.linalg.cholesky(covs), covs
+    except np.linalg.LinAlgError:
+        pass
+    covs = covs.copy()
+    L = np.empty_like(covs)
+    eye = np.eye(covs.shape[-1])
+    for k in range(covs.shape[0]):
+        c = covs[k]
+        jitter = _VAR_FLOOR * max(float(np.mean(np.abs(np.diag(c)))), 1.0)
+        for _ in range(12):
+            try:
+                L[k] = np.linalg.cholesky(c)
+                covs[k] = c
+                break
+            except np.linalg.LinAlgError:
+                c = covs[k] + jitter * eye
+                jitter *= 10.0
+        else:
+            raise DataError(f"covariance of component {k} is not positive definite")
+    return L, covs
+
+
+def _log_gauss(Z: FloatArray, means: FloatArray, L: FloatArray) -> FloatArray:
+    """log N(z_n; μ_k, L_k L_kᵀ) for all n, k: shape (N, K). Vectorised over both."""
+    D = Z.shape[1]
+    Linv = np.linalg.inv(L)  # (K, D, D), lower triangular
+    # y_kn = L_k⁻¹ (z_n − μ_k); computed as z_n L_k⁻ᵀ − μ_k L_k⁻ᵀ to avoid a (K, N, D) difference
+    Pt = np.swapaxes(Linv, 1, 2)
+    Y = Z @ Pt - (means[:, None, :] @ Pt)  # (K, N, D)
+    maha = np.einsum("knd,knd->kn", Y, Y)
+    log_det = 2.0 * np.sum(np.log(np.diagonal(L, axis1=1, axis2=2)), axis=1)  # (K,)
+    return (-0.5 * (maha + (log_det + D * _LOG_2PI)[:, None])).T
+
+
+class GaussianMixture:
+    """A Gaussian mixture p(x) = Σ_k π_k N(x; μ_k, Σ_k) with full covariances (seed 1, eq. 9–11).
+
+    Build one with :func:`fit_gmm`, or directly from given parameters (so that
+    :func:`studio.learn.gmr` runs on a model fitted elsewhere). Instances are immutable; their
+    arrays are read-only.
+
+    Parameters
+    ----------
+    priors : array_like, shape (K,)
+        Mixing weights π_k ≥ 0; normalised to sum to 1.
+    means : array_like, shape (K, D)
+        Component means μ_k.
+    covariances : array_like, shape (K, D, D)
+        Component covariances Σ_k, symmetric positive definite (symmetrised on entry).
+    n_iter : int
+        EM iterations (M-steps after initialisation) that produced the model; 0 if given.
+    converged : bool
+        Whether EM stopped on ``tol`` rather than ``max_iter``.
+    log_likelihood_history : array_like, shape (n_iter + 1,)
+        Mean log-likelihood per sample (nats) of the training data after initialisation and after
+        each M-step; the last entry is the returned model's.
+
+    Raises
+    ------
+    DataError
+        On inconsistent shapes, non-finite values, negative priors or a covariance that is not
+        positive definite.
+    """
+
+    def __init__(
+        self,
+        *,
+        priors: ArrayLike,
+        means: ArrayLike,
+        covariances: ArrayLike,
+        n_iter: int = 0,
+        converged: bool = False,
+        log_likelihood_history: ArrayLike = (),
+    ) -> None:
+        mu = as_matrix(means, "means")
+        K, D = mu.shape
+        w = np.array(priors, dtype=np.float64).reshape(-1)
+        S = np.array(covariances, dtype=np.float64)
+        if w.shape != (K,):
+            raise DataError(f"priors must have shape ({K},), got {w.shape}")
+        if S.shape != (K, D, D):
+            raise DataError(f"covariances must have shape ({K}, {D}, {D}), got {S.shape}")
+        if not (np.all(np.isfinite(w)) and np.all(np.isfinite(S))):
+            raise DataError("priors and covariances must be finite")
+        if np.any(w < 0) or w.sum() <= 0:
+            raise DataError("priors must be non-negative and not all zero")
+        w = w / w.sum()
+        S = 0.5 * (S + np.swapaxes(S, 1, 2))
+        diag = np.diagonal(S, axis1=1, axis2=2)
+        if np.any(diag <= 0):
+            raise DataError("covariances must have positive diagonals")
+        scale = np.sqrt(diag.max(axis=0))
+        S_scaled = S / np.outer(scale, scale)
+        try:
+            L = np.linalg.cholesky(S_scaled)
+        except np.linalg.LinAlgError:
+            bad = [k for k in range(K) if not _is_pd(S_scaled[k])]
+            raise DataError(f"covariance of component {bad[0]} is not positive definite") from None
+        hist = np.array(log_likelihood_history, dtype=np.float64).reshape(-1)
+        for a in (w, mu, S, hist, scale, L):
+            a.setflags(write=False)
+        self._priors = w
+        self._means = mu
+        self._covs = S
+        self._scale = scale
+        self._L = L  # Cholesky factors of the scaled covariances
+        self._n_iter = int(n_iter)
+        self._converged = bool(converged)
+        self._history = hist
+
+    # ------------------------------------------------------------------ attributes
+    @property
+    def priors(self) -> FloatArray:
+        """Mixing weights π, shape (K,)."""
+        return self._priors
+
+    @property
+    def means(self) -> FloatArray:
+        """Component means μ, shape (K, D)."""
+        return self._means
+
+    @property
+    def covariances(self) -> FloatArray:
+        """Component covariances Σ, shape (K, D, D)."""
+        return self._covs
+
+    @property
+    def n_components(self) -> int:
+        """K."""
+        return int(self._means.shape[0])
+
+    @property
+    def n_dims(self) -> int:
+        """D."""
+        return int(self._means.shape[1])
+
+    @property
+    def n_iter(self) -> int:
+        """EM iterations (M-steps after the initial one); 0 for a model built from parameters."""
+        return self._n_iter
+
+    @property
+    def converged(self) -> bool:
+        """True if EM stopped because the mean log-likelihood changed by less than ``tol``."""
+        return self._converged
+
+    @property
+    def log_likelihood_history(self) -> FloatArray:
+        """Mean training log-likelihood per sample after init and each M-step, shape (n_iter+1,)."""
+        return self._history
+
+    @property
+    def n_parameters(self) -> int:
+        """Free parameters: (K − 1) + K·D + K·D(D + 1)/2."""
+        K, D = self.n_components, self.n_dims
+        return (K - 1) + K * D + K * D * (D + 1) // 2
+
+    # ------------------------------------------------------------------ densities
+    def _check(self, X: ArrayLike) -> FloatArray:
+        A = as_matrix(np.atleast_2d(np.asarray(X, dtype=np.float64)), "X")
+        if A.shape[1] != self.n_dims:
+            raise DataError(f"X must have {self.n_dims} columns, got {A.shape[1]}")
+        return A
+
+    def _weighted_log_densities(self, X: FloatArray) -> FloatArray:
+        """log π_k + log N(x_n; μ_k, Σ_k), shape (N, K)."""
+        Z = X / self._scale
+        logp = _log_gauss(Z, self._means / self._scale, self._L)
+        with np.errstate(divide="ignore"):
+            return logp + np.log(self._priors) - np.sum(np.log(self._scale))
+
+    def score_samples(self, X: ArrayLike) -> FloatArray:
+        """Log density log p(x_n) of each row, shape (N,); finite for any finite x."""
+        return logsumexp_rows(self._weighted_log_densities(self._check(X)))
+
+    def log_likelihood(self, X: ArrayLike) -> float:
+        """Mean log-likelihood per sample, (1/N) Σ_n log p(x_n), in nats."""
+        return float(np.mean(self.score_samples(X)))
+
+    def responsibilities(self, X: ArrayLike) -> FloatArray:
+        """Posterior γ_nk = π_k N(x_n; k) / Σ_j π_j N(x_n; j) (seed 1 eq. 12), shape (N, K)."""
+        a = self._weighted_log_densities(self._check(X))
+        return np.exp(a - logsumexp_rows(a)[:, None])
+
+    def bic(self, X: ArrayLike) -> float:
+        """Bayesian information criterion −2 N·LL + p ln N (lower is better)."""
+        A = self._check(X)
+        return -2.0 * A.shape[0] * self.log_likelihood(A) + self.n_parameters * math.log(A.shape[0])
+
+    def aic(self, X: ArrayLike) -> float:
+        """Akaike information criterion −2 N·LL + 2p (lower is better)."""
+        A = self._check(X)
+        return -2.0 * A.shape[0] * self.log_likelihood(A) + 2.0 * self.n_parameters
+
+    # ------------------------------------------------------------------ algebra
+    def marginal(self, dims: Sequence[int]) -> GaussianMixture:
+        """The mixture of the marginals over ``dims`` (same priors): a model over len(dims) dims."""
+        idx = _dims(dims, self.n_dims, "dims")
+        return GaussianMixture(
+            priors=self._priors,
+            means=self._means[:, idx],
+            covariances=self._covs[:, idx][:, :, idx],
+        )
+
+    def sample(self, n: int, *, seed: int | np.random.Generator = 0) -> FloatArray:
+        """``n`` independent draws, shape (n, D)."""
+        rng = np.random.default_rng(seed)
+        counts = rng.multinomial(int(n), self._priors)
+        L = self._L * self._scale[None, :, None]  # Cholesky factor of Σ_k
+        parts = [
+            self._means[k] + rng.standard_normal((c, self.n_dims)) @ L[k].T
+            for k, c in enumerate(counts)
+        ]
+        out = np.concatenate(parts, axis=0)
+        return out[rng.permutation(out.shape[0])]
+
+    def as_arrays(self) -> dict[str, FloatArray]:
+        """The parameters as plain arrays (for ``.npy`` files); inverse ``GaussianMixture(**d)``."""
+        return {
+            "priors": np.array(self._priors),
+            "means": np.array(self._means),
+            "covariances": np.array(self._covs),
+        }
+
+    def __repr__(self) -> str:
+        return (
+            f"GaussianMixture(n_components={self.n_components}, n_dims={self.n_dims}, "
+            f"n_iter={self._n_iter}, converged={self._converged})"
+        )
+
+
+def _is_pd(c: FloatArray) -> bool:
+    try:
+        np.linalg.cholesky(c)
+    except np.linalg.LinAlgError:
+        return False
+    return True
+
+
+def _dims(dims: Sequence[int], D: int, name: str) -> list[int]:
+    try:
+        idx = [int(d) for d in dims]
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name} must be a sequence of integers") from None
+    if not idx:
+        raise ConfigError(f"{name} must not be empty")
+    if len(set(idx)) != len(idx):
+        raise ConfigError(f"{name} has repeated dimensions: {idx}")
+    if any(d < 0 or d >= D for d in idx):
+        raise ConfigError(f"{name} {idx} out of range for a {D}-dimensional model")
+    return idx
+
+
+# ---------------------------------------------------------------------- initialisation
+def _kmeans_plus_plus(Z: FloatArray, K: int, rng: np.random.Generator) -> FloatArray:
+    """Greedy k-means++ seeds (Arthur & Vassilvitskii 2007; 2 + ln K trials per centre).
+
+    Raises :class:`DataError` when the data has fewer than K distinct rows (the D² potential
+    reaches zero before K centres are placed).
+    """
+    N = Z.shape[0]
+    n_trials = 2 + int(math.log(K))
+    z2 = np.einsum("nd,nd->n", Z, Z)
+    centres = np.empty((K, Z.shape[1]))
+    centres[0] = Z[rng.integers(N)]
+    d2 = np.maximum(z2 - 2.0 * Z @ centres[0] + centres[0] @ centres[0], 0.0)
+    for k in range(1, K):
+        cum = np.cumsum(d2)
+        pot = cum[-1]
+        if pot <= 0.0:
+            raise DataError(f"X has {k} distinct rows, fewer than n_components={K}")
+        cand = np.minimum(np.searchsorted(cum, rng.random(n_trials) * pot, side="right"), N - 1)
+        C = Z[cand]
+        dc = z2[None, :] - 2.0 * C @ Z.T + np.einsum("td,td->t", C, C)[:, None]
+        d2_cand = np.minimum(d2[None, :], np.maximum(dc, 0.0))
+        best = int(np.argmin(d2_cand.sum(axis=1)))
+        centres[k] = C[best]
+        d2 = d2_cand[best]
+    return centres
+
+
+def _lloyd(Z: FloatArray, centres: FloatArray) -> NDArray[np.intp]:
+    """Lloyd iterations to a fixed point (≤ 100); an empty cluster takes the worst-served point."""
+    K, N = centres.shape[0], Z.shape[0]
+    Zt = np.ascontiguousarray(Z.T)
+    labels = np.full(N, -1)
+    cols = np.arange(N)
+    for _ in range(_LLOYD_MAX_ITER):
+        # ‖z‖² is common to all centres and does not change the argmin
+        d2 = np.einsum("kd,kd->k", centres, centres)[:, None] - 2.0 * centres @ Zt  # (K, N)
+        new = np.argmin(d2, axis=0)
+        counts = np.bincount(new, minlength=K)
+        if np.any(counts == 0):
+            served = d2[new, cols] + np.einsum("dn,dn->n", Zt, Zt)
+            for k in np.flatnonzero(counts == 0):
+                far = int(np.argmax(served))
+                new[far] = k
+                served[far] = -np.inf
+            counts = np.bincount(new, minlength=K)
+        if np.array_equal(new, labels):
+            break
+        labels = new
+        onehot = np.zeros((K, N))
+        onehot[labels, cols] = 1.0
+        centres = (onehot @ Z) / counts[:, None]
+    return labels
+
+
+def _initial_labels(
+    Z: FloatArray, K: int, rng: np.random.Generator, init: InitMethod
+) -> NDArray[np.intp]:
+    if init == "kmeans":
+        return _lloyd(Z, _kmeans_plus_plus(Z, K, rng))
+    # "random": K distinct data points as centres, one nearest-centre assignment
+    uniq = np.unique(Z, axis=0)
+    if uniq.shape[0] < K:
+        raise DataError(f"X has {uniq.shape[0]} distinct rows, fewer than n_components={K}")
+    centres = uniq[rng.choice(uniq.shape[0], size=K, replace=False)]
+    d2 = np.einsum("kd,kd->k", centres, centres)[:, None] - 2.0 * centres @ Z.T
+    return np.argmin(d2, axis=0)
+
+
+# ---------------------------------------------------------------------- EM
+class _Features:
+    """Per-sample monomials [z_i z_j (i ≤ j), z_i, 1] of the (standardised) data, shape (N, F).
+
+    Both EM steps reduce to one matrix product with them: the M-step's weighted moments are
+    γᵀ[zzᵀ, z, 1], and the E-step's Mahalanobis terms are quadratic forms
+    zᵀPz − 2zᵀPμ + μᵀPμ (P = Σ⁻¹), i.e. linear in these features. In standardised coordinates
+    the cancellation in the expanded forms costs at most ~1e-12 relative to the variances.
+    """
+
+    def __init__(self, Z: FloatArray) -> None:
+        N, D = Z.shape
+        self.D = D
+        self.iu, self.ju = np.triu_indices(D)
+        self.Q = np.empty((N, self.iu.size + D + 1))
+        self.Q[:, : self.iu.size] = Z[:, self.iu] * Z[:, self.ju]
+        self.Q[:, self.iu.size : -1] = Z
+        self.Q[:, -1] = 1.0
+        self.Qt = np.ascontiguousarray(self.Q.T)
+
+    def log_weighted(self, priors: FloatArray, means: FloatArray, L: FloatArray) -> FloatArray:
+        """log π_k + log N(z_n; μ_k, L_k L_kᵀ), shape (K, N) (N contiguous: fast reductions)."""
+        D, iu, ju = self.D, self.iu, self.ju
+        Linv = np.linalg.inv(L)
+        P = np.swapaxes(Linv, 1, 2) @ Linv  # Σ⁻¹, (K, D, D)
+        Pmu = np.einsum("kij,kj->ki", P, means)
+        log_det = 2.0 * np.sum(np.log(np.diagonal(L, axis1=1, axis2=2)), axis=1)
+        W = np.empty((means.shape[0], self.Qt.shape[0]))
+        W[:, : iu.size] = P[:, iu, ju] * np.where(iu == ju, 1.0, 2.0)
+        W[:, iu.size : -1] = -2.0 * Pmu
+        W[:, -1] = np.einsum("ki,ki->k", means, Pmu) + log_det + D * _LOG_2PI
+        W *= -0.5
+        with np.errstate(divide="ignore"):
+            W[:, -1] += np.log(priors)
+        return W @ self.Qt
+
+    def m_step(
+        self, resp: FloatArray, reg_z: FloatArray, point_ll: FloatArray | None
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """M-step (seed 1 eq. 13) with ``reg_z`` added to every covariance diagonal.
+
+        A component with total responsibility below ``_EMPTY`` points is re-seeded at the data
+        point the current mixture explains worst (lowest log-likelihood), with the average
+        covariance of the others and the weight of one point.
+        """
+        D, iu, ju = self.D, self.iu, self.ju
+        mom = resp @ self.Q  # (K, F): Σ γ z_i z_j, Σ γ z_i, Σ γ
+        Nk = mom[:, -1].copy()
+        dead = np.flatnonzero(Nk < _EMPTY)
+        Nk_safe = np.maximum(Nk, _EMPTY)
+        means = mom[:, iu.size : -1] / Nk_safe[:, None]
+        second = np.empty((Nk.size, D, D))
+        second[:, iu, ju] = mom[:, : iu.size]
+        second[:, ju, iu] = mom[:, : iu.size]
+        covs = second / Nk_safe[:, None, None] - means[:, :, None] * means[:, None, :]
+        covs[:, np.arange(D), np.arange(D)] += reg_z
+        if dead.size:
+            alive = np.setdiff1d(np.arange(resp.shape[0]), dead)
+            N = self.Q.shape[0]
+            order = np.argsort(point_ll) if point_ll is not None else np.arange(N)
+            fallback = covs[alive].mean(axis=0) if alive.size else np.diag(1.0 + reg_z)
+            for j, k in enumerate(dead):
+                means[k] = self.Q[order[j % N], iu.size : -1]
+                covs[k] = fallback
+                Nk[k] = 1.0
+        return Nk / Nk.sum(), means, covs
+
+
+def fit_gmm(
+    X: ArrayLike,
+    n_components: int,
+    *,
+    seed: int | np.random.Generator = 0,
+    reg: float = 1e-6,
+    tol: float = 1e-4,
+    max_iter: int = 200,
+    init: InitMethod = "kmeans",
+) -> GaussianMixture:
+    """Fit a full-covariance Gaussian mixture by expectation–maximisation (seed 1, eq. 9–13).
+
+    E-step: γ_nk = π_k N(x_n; μ_k, Σ_k) / Σ_j π_j N(x_n; μ_j, Σ_j), in the log domain (module
+    docstring). M-step: N_k = Σ_n γ_nk, π_k = N_k/N, μ_k = Σ_n γ_nk x_n / N_k,
+    Σ_k = Σ_n γ_nk (x_n − μ_k)(x_n − μ_k)ᵀ / N_k + reg·I.
+
+    EM runs on standardised columns (x − mean)/std and the result is mapped back; adding
+    reg/std_j² there is exactly adding ``reg`` to the covariances in the caller's units, so the
+    iterates are those of plain EM (up to rounding). A constant column is left unscaled.
+
+    Parameters
+    ----------
+    X : array_like, shape (N, D)
+        Training data, finite.
+    n_components : int
+        K ≥ 1; there must be at least K distinct rows in ``X``.
+    seed : int or numpy.random.Generator
+        Seeds the initialisation (the only random step).
+    reg : float
+        A variance (units of X²) added to the diagonal of every covariance in every M-step, ≥ 0.
+        Independently, no variance falls below 1e-10 × that column's variance.
+    tol : float
+        Stop when the mean log-likelihood per sample changes by less than ``tol`` (nats) between
+        iterations (the scikit-learn / pbdlib rule).
+    max_iter : int
+        At most this many M-steps after initialisation (≥ 0; 0 returns the initial model).
+    init : {"kmeans", "random"}
+        ``"kmeans"``: k-means++ seeds refined by Lloyd iterations to a fixed point (on the
+        standardised data), then one M-step from the hard assignment. ``"random"``: K distinct
+        rows as centres, nearest-centre hard assignment, one M-step.
+
+    Returns
+    -------
+    GaussianMixture
+        Components sorted by the mean of the first dimension (stable), with ``n_iter``,
+        ``converged`` and ``log_likelihood_history`` (mean per sample; last entry is this model's).
+
+    Raises
+    ------
+    DataError
+        If X is not a finite (N, D) array or has fewer than K distinct rows.
+    ConfigError
+        If a parameter is out of range.
+
+    Notes
+    -----
+    A component that loses all its responsibility is re-seeded at the worst-explained point (the
+    log-likelihood may dip at that iteration; the history shows it). Exact duplicates are fine:
+    a component sitting on one repeated point keeps variance ``reg`` (or the floor).
+    """
+    X = as_matrix(X)
+    N = X.shape[0]
+    if isinstance(n_components, bool) or not isinstance(n_components, int | np.integer):
+        raise ConfigError(f"n_components must be an integer, got {n_components!r}")
+    K = int(n_components)
+    if K < 1:
+        raise ConfigError(f"n_components must be >= 1, got {K}")
+    if not (math.isfinite(reg) and reg >= 0):
+        raise ConfigError(f"reg must be a finite variance >= 0, got {reg}")
+    if not (math.isfinite(tol) and tol > 0):
+        raise ConfigError(f"tol must be > 0, got {tol}")
+    if isinstance(max_iter, bool) or not isinstance(max_iter, int | np.integer) or max_iter < 0:
+        raise ConfigError(f"max_iter must be an integer >= 0, got {max_iter!r}")
+    if init not in ("kmeans", "random"):
+        raise ConfigError(f"init must be 'kmeans' or 'random', got {init!r}")
+    if K > N:
+        raise DataError(f"X has {N} rows, fewer than n_components={K}")
+
+    centre = X.mean(axis=0)
+    sd = X.std(axis=0)
+    sd = np.where(sd > 1e-300, sd, 1.0)
+    Z = (X - centre) / sd
+    reg_z = np.maximum(reg / sd**2, _VAR_FLOOR)
+    log_sd = float(np.sum(np.log(sd)))
+    rng = np.random.default_rng(seed)
+
+    feats = _Features(Z)
+    labels = _initial_labels(Z, K, rng, init)
+    resp = np.zeros((K, N))
+    resp[labels, np.arange(N)] = 1.0
+    priors, means, covs = feats.m_step(resp, reg_z, None)
+
+    history: list[float] = []
+    converged = False
+    n_iter = 0
+    while True:
+        L, covs = _cholesky(covs)
+        a = feats.log_weighted(priors, means, L)
+        # max-subtracted log-sum-exp, reusing exp(a − m) for the responsibilities
+        m = a.max(axis=0)
+        e = np.exp(a - m)
+        total = e.sum(axis=0)
+        lse = m + np.log(total)
+        history.append(float(np.mean(lse)) - log_sd)
+        if len(history) >= 2 and abs(history[-1] - history[-2]) < tol:
+            converged = True
+            break
+        if n_iter >= max_iter:
+            break
+        priors, means, covs = feats.m_step(e / total, reg_z, lse)
+        n_iter += 1
+
+    order = np.argsort(means[:, 0] * sd[0] + centre[0], kind="stable")
+    return GaussianMixture(
+        priors=priors[order],
+        means=means[order] * sd + centre,
+        covariances=covs[order] * np.outer(sd, sd),
+        n_iter=n_iter,
+        converged=converged,
+        log_likelihood_history=history,
+    )

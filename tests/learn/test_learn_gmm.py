@@ -1,0 +1,166 @@
+"""GMM by EM: closed forms, recovery, monotonicity, scikit-learn agreement, degeneracy."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from studio.errors import ConfigError, DataError
+from studio.learn import GaussianMixture, fit_gmm
+
+
+def _two_blobs(n: int = 600, seed: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    means = np.array([[-2.0, 0.0], [3.0, 1.0]])
+    covs = np.array([[[1.0, 0.6], [0.6, 0.8]], [[0.5, -0.2], [-0.2, 0.3]]])
+    X = np.concatenate([rng.multivariate_normal(means[k], covs[k], size=n // 2) for k in range(2)])
+    return X, means, covs
+
+
+def test_recovers_known_means_and_covariances() -> None:
+    X, means, covs = _two_blobs(4000)
+    m = fit_gmm(X, 2, seed=3)
+    assert m.converged
+    np.testing.assert_allclose(m.priors, [0.5, 0.5], atol=0.02)
+    np.testing.assert_allclose(m.means, means, atol=0.06)
+    np.testing.assert_allclose(m.covariances, covs, atol=0.08)
+
+
+def test_single_component_is_the_sample_gaussian() -> None:
+    X, _, _ = _two_blobs(300)
+    m = fit_gmm(X, 1, reg=0.0)
+    np.testing.assert_allclose(m.means[0], X.mean(axis=0), atol=1e-12)
+    np.testing.assert_allclose(m.covariances[0], np.cov(X.T, bias=True), atol=1e-10)
+    # closed-form log-likelihood of a Gaussian at its ML estimate: −½(D(1 + ln 2π) + ln|Σ|)
+    D = X.shape[1]
+    expected = -0.5 * (D * (1 + np.log(2 * np.pi)) + np.linalg.slogdet(m.covariances[0])[1])
+    # (the 1e-10 relative variance floor shifts it by ~D·1e-10/2)
+    assert m.log_likelihood(X) == pytest.approx(expected, abs=1e-9)
+
+
+@pytest.mark.parametrize("init", ["kmeans", "random"])
+def test_log_likelihood_never_decreases(init: str) -> None:
+    X, _, _ = _two_blobs(500, seed=7)
+    X = np.column_stack([X, np.sin(X[:, 0])])
+    m = fit_gmm(X, 5, init=init, tol=1e-10, max_iter=300, seed=2)  # type: ignore[arg-type]
+    h = m.log_likelihood_history
+    assert h.shape == (m.n_iter + 1,)
+    assert np.all(np.diff(h) >= -1e-10)
+    assert m.log_likelihood(X) == pytest.approx(h[-1], abs=1e-9)
+
+
+def test_components_sorted_and_reproducible() -> None:
+    X, _, _ = _two_blobs()
+    a, b = fit_gmm(X, 4, seed=5), fit_gmm(X, 4, seed=5)
+    assert np.all(np.diff(a.means[:, 0]) >= 0)
+    np.testing.assert_array_equal(a.means, b.means)
+    np.testing.assert_array_equal(a.covariances, b.covariances)
+
+
+def test_agrees_with_scikit_learn_at_the_optimum() -> None:
+    sk = pytest.importorskip("sklearn.mixture", reason="scikit-learn not importable")
+    rng = np.random.default_rng(0)
+    s = np.linspace(0, 1, 200)
+    X = np.concatenate(
+        [
+            np.column_stack([2 * s, (1 + 0.1 * rng.standard_normal()) * np.sin(np.pi * s), 2 * s])
+            + 0.01 * rng.standard_normal((200, 3))
+            for _ in range(5)
+        ]
+    )
+    init = fit_gmm(X, 6, max_iter=0)
+    ours = fit_gmm(X, 6, tol=1e-12, max_iter=3000)
+    ref = sk.GaussianMixture(
+        6,
+        tol=1e-12,
+        max_iter=3000,
+        reg_covar=1e-6,
+        weights_init=init.priors,
+        means_init=init.means,
+        precisions_init=np.linalg.inv(init.covariances),
+    ).fit(X)
+    order = np.argsort(ref.means_[:, 0])
+    assert ours.log_likelihood(X) == pytest.approx(ref.score(X), abs=1e-8)
+    np.testing.assert_allclose(ours.means, ref.means_[order], atol=1e-6)
+    np.testing.assert_allclose(ours.covariances, ref.covariances_[order], atol=1e-7)
+    np.testing.assert_allclose(ours.priors, ref.weights_[order], atol=1e-7)
+    assert ours.bic(X) == pytest.approx(ref.bic(X), rel=1e-8)
+    assert ours.aic(X) == pytest.approx(ref.aic(X), rel=1e-8)
+
+
+def test_far_points_and_scaled_columns_stay_finite_and_right() -> None:
+    X, _, _ = _two_blobs()
+    m = fit_gmm(X, 2)
+    far = np.array([[1e8, -1e8], [1e3, 0.0]])
+    ll = m.score_samples(far)
+    assert np.all(np.isfinite(ll))
+    r = m.responsibilities(far)
+    assert np.all(np.isfinite(r))
+    np.testing.assert_allclose(r.sum(axis=1), 1.0)
+    # a column scaled by 1e4: same fit, log-likelihood shifted by −ln 1e4 exactly
+    scale = np.array([1e4, 1.0])
+    ms = fit_gmm(X * scale, 2, reg=1e-6 * 1e-8)
+    np.testing.assert_allclose(ms.means, m.means * scale, rtol=1e-6, atol=1e-6)
+    assert ms.log_likelihood(X * scale) == pytest.approx(
+        m.log_likelihood(X) - np.log(1e4), abs=1e-6
+    )
+    tiny = fit_gmm(X / scale * 1e-4, 2, reg=0.0)
+    assert np.all(np.isfinite(tiny.covariances))
+
+
+def test_duplicates_and_too_few_distinct_points() -> None:
+    X = np.repeat(np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]), 20, axis=0)
+    m = fit_gmm(X, 3)
+    assert np.all(np.isfinite(m.covariances))
+    assert np.isfinite(m.log_likelihood(X))
+    np.testing.assert_allclose(np.sort(m.priors), [1 / 3] * 3, atol=1e-9)
+    with pytest.raises(DataError, match="3 distinct rows"):
+        fit_gmm(X, 4)
+    with pytest.raises(DataError, match="distinct rows"):
+        fit_gmm(X, 4, init="random")
+    m1 = fit_gmm(np.ones((10, 2)), 1)
+    assert np.all(np.isfinite(m1.covariances))
+
+
+def test_empty_component_is_reseeded() -> None:
+    from studio.learn.gmm import _Features
+
+    rng = np.random.default_rng(0)
+    Z = rng.standard_normal((50, 2))
+    f = _Features(Z)
+    resp = np.zeros((3, 50))
+    resp[0, :25] = 1.0
+    resp[1, 25:] = 1.0  # component 2 owns nothing
+    ll = rng.standard_normal(50)
+    priors, means, covs = f.m_step(resp, np.full(2, 1e-6), ll)
+    assert np.all(np.isfinite(means)) and np.all(np.isfinite(covs))
+    np.testing.assert_allclose(means[2], Z[np.argmin(ll)])
+    assert priors[2] > 0 and priors.sum() == pytest.approx(1.0)
+    np.linalg.cholesky(covs)
+
+
+def test_model_from_parameters_and_validation() -> None:
+    m = GaussianMixture(priors=[2, 2], means=[[0.0], [1.0]], covariances=[[[1.0]], [[2.0]]])
+    np.testing.assert_allclose(m.priors, [0.5, 0.5])
+    assert m.n_iter == 0 and not m.converged and m.n_parameters == 1 + 2 + 2
+    x = np.array([[0.3]])
+    expected = np.log(
+        0.5 * np.exp(-0.5 * 0.09) / np.sqrt(2 * np.pi)
+        + 0.5 * np.exp(-0.5 * 0.49 / 2) / np.sqrt(4 * np.pi)
+    )
+    assert m.score_samples(x)[0] == pytest.approx(expected, abs=1e-14)
+    with pytest.raises(DataError):
+        GaussianMixture(priors=[1.0], means=[[0.0, 0.0]], covariances=[[[1.0, 2.0], [2.0, 1.0]]])
+    with pytest.raises(DataError):
+        GaussianMixture(priors=[-1.0, 2.0], means=[[0.0], [1.0]], covariances=[[[1.0]], [[1.0]]])
+    with pytest.raises(DataError):
+        fit_gmm(np.array([[np.nan, 1.0]]), 1)
+    with pytest.raises(ConfigError):
+        fit_gmm(np.zeros((5, 1)), 0)
+    with pytest.raises(ConfigError):
+        fit_gmm(np.arange(5.0)[:, None], 2, init="bogus")  # type: ignore[arg-type]
+    samples = m.sample(20000, seed=1)
+    assert samples.shape == (20000, 1)
+    assert samples.mean() == pytest.approx(0.5, abs=0.03)
+    d = m.as_arrays()
+    assert GaussianMixture(**d).score_samples(x)[0] == pytest.approx(expected)

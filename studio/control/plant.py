@@ -1,0 +1,187 @@
+"""The simulated BIT-6NAZA and the named disturbance scenarios.
+
+The plant is the kinematic model of :mod:`studio.robot.bit6naza` (ẋ = v cos φ, ẏ = v sin φ,
+φ̇ = ω, ω = v κ(δ)) with first-order actuators, integrated with RK4 at the control period T.
+All randomness is drawn up front from ``numpy.random.default_rng(seed)``, so a scenario and a
+seed fix the run bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from studio.errors import ConfigError
+from studio.robot.bit6naza import Bit6NazaParams
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """What the world does to the robot.
+
+    Attributes
+    ----------
+    name
+        Scenario name.
+    actuator_tau
+        First-order lag of both actuators (speed and steering) [s]; 0 = none.
+    speed_gain
+        Real speed / commanded speed (payload, tyre wear), unknown to the controller.
+    yaw_slip_rad_s
+        White yaw-rate noise (1 σ, held over a step) [rad/s].
+    speed_slip
+        White relative speed noise (1 σ, held over a step).
+    pos_sigma_m, heading_sigma_rad
+        Localisation noise on every measured pose (1 σ).
+    dist_bias, dist_amp, dist_freq_rad_s
+        Heading-rate disturbance d(t) = bias + amp · sin(freq · t) [rad/s].
+    """
+
+    name: str
+    actuator_tau: float = 0.0
+    speed_gain: float = 1.0
+    yaw_slip_rad_s: float = 0.0
+    speed_slip: float = 0.0
+    pos_sigma_m: float = 0.0
+    heading_sigma_rad: float = 0.0
+    dist_bias: float = 0.0
+    dist_amp: float = 0.0
+    dist_freq_rad_s: float = math.pi
+
+    def disturbance(self, t: np.ndarray | float) -> np.ndarray | float:
+        """d(t) [rad/s]."""
+        return self.dist_bias + self.dist_amp * np.sin(self.dist_freq_rad_s * np.asarray(t))
+
+
+SCENARIOS: dict[str, Scenario] = {
+    "nominal": Scenario("nominal"),
+    "seed": Scenario("seed", dist_bias=0.10, dist_amp=0.10),
+    "field": Scenario(
+        "field",
+        actuator_tau=0.08,
+        speed_gain=0.90,
+        yaw_slip_rad_s=0.02,
+        speed_slip=0.02,
+        pos_sigma_m=0.005,
+        heading_sigma_rad=math.radians(0.3),
+        dist_bias=0.10,
+        dist_amp=0.10,
+    ),
+}
+
+
+def get_scenario(name: str) -> Scenario:
+    """The scenario called ``name`` (``nominal``, ``seed``, ``field``)."""
+    try:
+        return SCENARIOS[name]
+    except KeyError:
+        raise ConfigError(
+            f"unknown scenario {name!r}; choose one of {', '.join(SCENARIOS)}"
+        ) from None
+
+
+class Plant:
+    """State ``[x, y, φ, v_act, δ_act]`` driven by commands ``(v_c, δ_c)``.
+
+    Parameters
+    ----------
+    robot
+        Turning model.
+    scenario
+        Lag, gain, slip, disturbance, sensor noise.
+    n_steps
+        Number of steps the noise is drawn for.
+    seed
+        Seed of the noise.
+    dt
+        Period T [s].
+    """
+
+    def __init__(
+        self,
+        robot: Bit6NazaParams,
+        scenario: Scenario,
+        *,
+        n_steps: int,
+        seed: int,
+        dt: float,
+    ) -> None:
+        self.robot = robot
+        self.sc = scenario
+        self.dt = dt
+        rng = np.random.default_rng(seed)
+        # Drawn in a fixed order so that each stream is the same whatever the others do.
+        self.n_yaw = rng.standard_normal(n_steps) * scenario.yaw_slip_rad_s
+        self.n_speed = rng.standard_normal(n_steps) * scenario.speed_slip
+        self.n_pos = rng.standard_normal((n_steps, 2)) * scenario.pos_sigma_m
+        self.n_head = rng.standard_normal(n_steps) * scenario.heading_sigma_rad
+        self.state = [0.0, 0.0, 0.0, 0.0, 0.0]
+        self._L = robot.wheelbase_m
+        self._W = robot.track_m
+
+    def reset(self, pose: tuple[float, float, float], v: float, delta: float) -> None:
+        """Place the robot at ``pose`` with actuators at (v, δ)."""
+        self.state = [float(pose[0]), float(pose[1]), float(pose[2]), float(v), float(delta)]
+
+    def measure(self, k: int) -> tuple[float, float, float]:
+        """Localisation at step k: the true pose plus the scenario's noise."""
+        x, y, p = self.state[0], self.state[1], self.state[2]
+        return (
+            x + float(self.n_pos[k, 0]),
+            y + float(self.n_pos[k, 1]),
+            p + float(self.n_head[k]),
+        )
+
+    def step(self, k: int, t: float, v_cmd: float, delta_cmd: float) -> None:
+        """Integrate one period [t, t + T] with RK4 under the commands (held).
+
+        The state derivative is written out inline (no per-stage function calls or tuples):
+        this loop runs 2,000 times per simulated 20 s and is a third of the simulation's cost.
+        """
+        T = self.dt
+        sc = self.sc
+        x, y, p, va, da = self.state
+        tau = sc.actuator_tau
+        if tau <= 0:
+            va, da = v_cmd, delta_cmd
+        gain = sc.speed_gain * (1.0 + float(self.n_speed[k]))
+        wn = float(self.n_yaw[k]) + sc.dist_bias
+        amp, fr = sc.dist_amp, sc.dist_freq_rad_s
+        W, L = self._W, self._L
+        sin, cos, tan, copysign = math.sin, math.cos, math.tan, math.copysign
+        inv_tau = 1.0 / tau if tau > 0 else 0.0
+        d_mid = amp * sin(fr * (t + 0.5 * T))
+        dists = (amp * sin(fr * t), d_mid, d_mid, amp * sin(fr * (t + T)))
+        cs = (0.0, 0.5 * T, 0.5 * T, T)
+        acc = [0.0, 0.0, 0.0, 0.0, 0.0]
+        wts = (1.0, 2.0, 2.0, 1.0)
+        kx = ky = kp = kv = kd = 0.0
+        for i in range(4):
+            c = cs[i]
+            pi_ = p + c * kp
+            vi = va + c * kv
+            di = da + c * kd
+            v = gain * vi
+            ta = tan(abs(di))
+            kap = copysign(2.0 * ta / (W * ta + L), di)
+            kx = v * cos(pi_)
+            ky = v * sin(pi_)
+            kp = v * kap + wn + dists[i]
+            kv = (v_cmd - vi) * inv_tau
+            kd = (delta_cmd - di) * inv_tau
+            w = wts[i]
+            acc[0] += w * kx
+            acc[1] += w * ky
+            acc[2] += w * kp
+            acc[3] += w * kv
+            acc[4] += w * kd
+        h = T / 6.0
+        self.state = [
+            x + h * acc[0],
+            y + h * acc[1],
+            p + h * acc[2],
+            va + h * acc[3],
+            da + h * acc[4],
+        ]

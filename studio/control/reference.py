@@ -1,0 +1,334 @@
+"""From a floor path to a time-parameterised reference, and the benchmark C-shape.
+
+A learned path is a noisy polyline. Differentiating it twice gives a curvature that wobbles, and
+a wobbling curvature reference makes the steering chatter. So the path is resampled by arc
+length, smoothed with a Gaussian kernel of width ``smooth_m`` (positions) and ``curvature_smooth_m``
+(curvature), and only then differentiated. The ends are padded by *odd* reflection
+(``2 p₀ − p_k``), which keeps a straight end straight (an even reflection would bend it).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+
+from studio.errors import ControlError
+
+
+@dataclass(frozen=True)
+class Reference:
+    """A reference sampled every control period.
+
+    Attributes
+    ----------
+    t
+        Shape (K,), time [s], ``t[k] = k T``.
+    x, y, heading
+        Shape (K,), reference pose [m, m, rad] (heading unwrapped).
+    speed
+        Shape (K,), reference speed v_r [m/s].
+    curvature
+        Shape (K,), path curvature κ_r [1/m].
+    yaw_rate
+        Shape (K,), ω_r = v_r κ_r [rad/s].
+    s
+        Shape (K,), arc length of the reference point [m].
+    path_xy
+        Shape (M, 2), the resampled, smoothed path geometry [m] (spacing ``ds``).
+    path_s
+        Shape (M,), its arc length [m].
+    dt
+        The period T [s].
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    heading: np.ndarray
+    speed: np.ndarray
+    curvature: np.ndarray
+    yaw_rate: np.ndarray
+    s: np.ndarray
+    path_xy: np.ndarray
+    path_s: np.ndarray
+    dt: float
+
+    def __len__(self) -> int:
+        return int(self.t.shape[0])
+
+
+def _odd_pad(a: np.ndarray, n: int) -> np.ndarray:
+    """Pad (M, ...) along axis 0 by odd reflection about both ends (keeps lines straight)."""
+    n = min(n, a.shape[0] - 1)
+    if n <= 0:
+        return a
+    head = 2 * a[0] - a[n:0:-1]
+    tail = 2 * a[-1] - a[-2 : -n - 2 : -1]
+    return np.concatenate([head, a, tail])
+
+
+def _smooth(a: np.ndarray, sigma_samples: float) -> np.ndarray:
+    if sigma_samples <= 0:
+        return a
+    n = math.ceil(4 * sigma_samples) + 1
+    padded = _odd_pad(a, n)
+    out = gaussian_filter1d(padded, sigma_samples, axis=0, mode="nearest")
+    k = min(n, a.shape[0] - 1)
+    return out[k : k + a.shape[0]]
+
+
+def resample_path(path_xy: np.ndarray, ds: float) -> tuple[np.ndarray, np.ndarray]:
+    """Resample a polyline at equal arc-length spacing.
+
+    Parameters
+    ----------
+    path_xy
+        Shape (N, 2) [m]; consecutive duplicates are dropped.
+    ds
+        Spacing [m].
+
+    Returns
+    -------
+    xy, s
+        Shapes (M, 2) and (M,): points every ``ds`` (the last one at the path's end).
+    """
+    p = np.asarray(path_xy, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 2 or p.shape[0] < 2:
+        raise ControlError(f"a path needs shape (N >= 2, 2), got {p.shape}")
+    if not np.all(np.isfinite(p)):
+        raise ControlError("the path contains NaN or infinite coordinates")
+    seg = np.hypot(*np.diff(p, axis=0).T)
+    keep = np.concatenate([[True], seg > 1e-12])
+    p = p[keep]
+    seg = seg[seg > 1e-12]
+    if p.shape[0] < 2:
+        raise ControlError("the path has fewer than two distinct points")
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    total = float(cum[-1])
+    if total < 2 * ds:
+        raise ControlError(f"the path is too short ({total:.3f} m)")
+    s = np.arange(0.0, total, ds)
+    if total - s[-1] > 1e-9:
+        s = np.append(s, total)
+    xy = np.column_stack([np.interp(s, cum, p[:, 0]), np.interp(s, cum, p[:, 1])])
+    return xy, s
+
+
+def speed_profile(
+    curvature: np.ndarray,
+    ds: float,
+    *,
+    speed: float,
+    accel_max: float,
+    lat_accel_max: float,
+    v_start: float,
+    v_end: float,
+) -> np.ndarray:
+    """Speed along the path [m/s], shape (M,): v ≤ speed, v²|κ| ≤ a_lat, |dv/dt| ≤ a_max.
+
+    The classic two-pass profile: cap by the lateral-acceleration limit, then a forward pass
+    (v_{i+1}² ≤ v_i² + 2 a ds) and a backward pass (the same from the end).
+    """
+    cap = np.full(curvature.shape, float(speed))
+    with np.errstate(divide="ignore"):
+        cap = np.minimum(cap, np.sqrt(lat_accel_max / np.maximum(np.abs(curvature), 1e-12)))
+    v = cap.copy()
+    v[0] = min(v[0], v_start)
+    for i in range(1, v.shape[0]):
+        v[i] = min(v[i], math.sqrt(v[i - 1] ** 2 + 2 * accel_max * ds))
+    v[-1] = min(v[-1], v_end)
+    for i in range(v.shape[0] - 2, -1, -1):
+        v[i] = min(v[i], math.sqrt(v[i + 1] ** 2 + 2 * accel_max * ds))
+    return v
+
+
+def _geometry(
+    raw_xy: np.ndarray, s: np.ndarray, ds: float, smooth_m: float, curvature_smooth_m: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Smoothed positions (M, 2), heading (M,) and curvature (M,) of a resampled path."""
+    xy = _smooth(raw_xy, smooth_m / ds)
+    d = np.gradient(xy, s, axis=0)
+    heading = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+    kappa = np.gradient(heading, s)
+    # Odd reflection keeps an end straight but flips the sign of its curvature, so within a
+    # few σ of each end the smoothed heading bends towards an inflection that is not there.
+    # Continue the interior curvature to the ends instead (an osculating-circle extension),
+    # and the heading with it.
+    m = min(math.ceil(3 * smooth_m / ds) + 2, (s.shape[0] - 1) // 3)
+    if m > 0:
+        kappa[:m] = kappa[m]
+        kappa[-m:] = kappa[-m - 1]
+        heading[:m] = heading[m] - kappa[m] * (s[m] - s[:m])
+        heading[-m:] = heading[-m - 1] + kappa[-m - 1] * (s[-m:] - s[-m - 1])
+    kappa = gaussian_filter1d(kappa, curvature_smooth_m / ds, mode="nearest")
+    return xy, heading, kappa
+
+
+def make_reference(
+    path_xy: np.ndarray,
+    *,
+    dt: float = 0.01,
+    speed: float = 0.4,
+    accel_max: float = 0.5,
+    lat_accel_max: float = 1.0,
+    curvature_max: float | None = None,
+    curvature_policy: str = "raise",
+    max_smooth_m: float = 0.2,
+    start_at_rest: bool = False,
+    stop_at_end: bool = True,
+    duration_s: float | None = None,
+    ds: float = 0.002,
+    smooth_m: float = 0.01,
+    curvature_smooth_m: float = 0.02,
+) -> Reference:
+    """Time-parameterise a floor path.
+
+    Parameters
+    ----------
+    path_xy
+        Shape (N, 2), floor points [m] in travel order.
+    dt
+        Sampling period T [s].
+    speed
+        Cruise speed [m/s].
+    accel_max
+        Longitudinal acceleration limit [m/s²].
+    lat_accel_max
+        Lateral acceleration limit v²κ [m/s²].
+    curvature_max
+        If given, the largest |κ| of the smoothed path [1/m] (the robot's tightest turn).
+    curvature_policy
+        What a tighter stretch does: ``"raise"`` a :class:`ControlError` saying where, or
+        ``"clip"`` the reference curvature there (the path geometry stays as it is, so the
+        metrics show the corner being cut; a learned path's wiggle should not stop a run), or
+        ``"smooth"``: widen the smoothing (×1.5 at a time, up to ``max_smooth_m``) until the
+        curvature fits, then clip what is left.
+    max_smooth_m
+        Upper bound of the smoothing width for ``"smooth"`` [m].
+    start_at_rest, stop_at_end
+        Start from / stop at speed 0 (else start / end at cruise speed).
+    duration_s
+        Length of the reference [s]; default: the time to the path's end plus 1 s. Past the end
+        the reference holds the last point (speed 0) or, with ``stop_at_end=False``, carries on
+        straight along the last tangent.
+    ds
+        Resampling step [m].
+    smooth_m, curvature_smooth_m
+        Gaussian widths (1 σ, in metres of arc) for the positions and for the curvature.
+
+    Returns
+    -------
+    Reference
+        ``heading = atan2(y', x')`` of the smoothed path and ``κ = dφ/ds`` smoothed again.
+    """
+    if not (dt > 0 and speed > 0 and accel_max > 0 and lat_accel_max > 0):
+        raise ControlError("dt, speed and acceleration limits must be > 0")
+    raw_xy, s = resample_path(path_xy, ds)
+    if curvature_policy not in ("raise", "clip", "smooth"):
+        raise ControlError(
+            f"curvature_policy must be raise, clip or smooth, not {curvature_policy!r}"
+        )
+    xy, heading, kappa = _geometry(raw_xy, s, ds, smooth_m, curvature_smooth_m)
+    if curvature_max is not None and curvature_policy == "smooth":
+        # A learned path's start-up hook or wiggle turns tighter than any robot can; smooth it
+        # only as much as needed for the robot to follow it (a clean path is left alone).
+        sm = smooth_m
+        while np.max(np.abs(kappa)) > curvature_max and sm < max_smooth_m:
+            sm = min(sm * 1.5, max_smooth_m)
+            xy, heading, kappa = _geometry(raw_xy, s, ds, sm, max(curvature_smooth_m, sm))
+        curvature_policy = "clip"
+    if curvature_max is not None and curvature_policy == "clip":
+        kappa = np.clip(kappa, -curvature_max, curvature_max)
+    elif curvature_max is not None:
+        bad = np.flatnonzero(np.abs(kappa) > curvature_max)
+        if bad.size:
+            i = int(bad[0])
+            raise ControlError(
+                f"the path turns on a radius of {1 / abs(kappa[i]):.2f} m at s = {s[i]:.2f} m; "
+                f"the robot needs at least {1 / curvature_max:.2f} m"
+            )
+    v = speed_profile(
+        kappa,
+        ds,
+        speed=speed,
+        accel_max=accel_max,
+        lat_accel_max=lat_accel_max,
+        v_start=0.0 if start_at_rest else speed,
+        v_end=0.0 if stop_at_end else speed,
+    )
+    # t(s) = ∫ ds / v, with the trapezoid on 1/v; at v = 0 (start from rest) use the
+    # constant-acceleration time ds / (mean v) which stays finite.
+    vm = 0.5 * (v[1:] + v[:-1])
+    dts = np.diff(s) / np.maximum(vm, 1e-9)
+    t_s = np.concatenate([[0.0], np.cumsum(dts)])
+    t_end = float(t_s[-1])
+    dur = t_end + 1.0 if duration_s is None else float(duration_s)
+    if dur <= 0:
+        raise ControlError("duration_s must be > 0")
+    k = round(dur / dt) + 1
+    t = np.arange(k) * dt
+    inside = t <= t_end
+    sr = np.interp(t, t_s, s)
+    vr = np.interp(t, t_s, v)
+    x = np.interp(sr, s, xy[:, 0])
+    y = np.interp(sr, s, xy[:, 1])
+    ph = np.interp(sr, s, heading)
+    kr = np.interp(sr, s, kappa)
+    if not stop_at_end:
+        # Carry on along the last tangent at the end speed.
+        extra = np.where(inside, 0.0, (t - t_end) * v[-1])
+        x = x + extra * math.cos(heading[-1])
+        y = y + extra * math.sin(heading[-1])
+        sr = sr + extra
+        kr = np.where(inside, kr, 0.0)
+    else:
+        vr = np.where(inside, vr, 0.0)
+    return Reference(
+        t=t,
+        x=x,
+        y=y,
+        heading=ph,
+        speed=vr,
+        curvature=kr,
+        yaw_rate=vr * kr,
+        s=sr,
+        path_xy=xy,
+        path_s=s,
+        dt=float(dt),
+    )
+
+
+def c_shape_path(
+    *,
+    radius: float = 1.5,
+    speed: float = 0.4,
+    duration_s: float = 20.0,
+    direction: str = "left",
+    ds: float = 0.001,
+) -> np.ndarray:
+    """The benchmark C-shape: a semicircle of ``radius`` then a straight, as points.
+
+    Starts at the origin heading +x; ``direction="left"`` turns counter-clockwise (the sense of
+    the ``seed`` disturbance), ``"right"`` clockwise (against it: the harder case). The straight
+    is long enough for ``duration_s`` at ``speed`` plus 0.5 m.
+
+    Returns
+    -------
+    np.ndarray
+        Shape (N, 2) [m], spacing about ``ds``.
+    """
+    if direction not in ("left", "right"):
+        raise ControlError(f"direction must be 'left' or 'right', got {direction!r}")
+    sgn = 1.0 if direction == "left" else -1.0
+    arc = math.pi * radius
+    n_arc = math.ceil(arc / ds)
+    a = np.linspace(0.0, math.pi, n_arc + 1)
+    arc_xy = np.column_stack([radius * np.sin(a), sgn * radius * (1 - np.cos(a))])
+    straight = max(speed * duration_s - arc + 0.5, 0.5)
+    n_st = math.ceil(straight / ds)
+    xs = np.linspace(0.0, straight, n_st + 1)[1:]
+    st_xy = np.column_stack([-xs, np.full_like(xs, sgn * 2 * radius)])
+    return np.vstack([arc_xy, st_xy])

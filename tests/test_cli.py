@@ -2,17 +2,19 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
+from pathlib import Path
 
 from studio.cli import build_parser, main
 
 
 def test_parser_knows_every_command() -> None:
     parser = build_parser()
-    for cmd in ("inspect", "track", "run", "bench"):
-        args = parser.parse_args([cmd, "x"] if cmd == "inspect" else [cmd])
-        assert args.command == cmd
+    argv = {"inspect": ["x.json"], "track": ["--path", "p.csv"], "run": [], "bench": []}
+    for cmd, rest in argv.items():
+        assert parser.parse_args([cmd, *rest]).command == cmd
 
 
 def test_missing_file_is_one_line_error(tmp_path, capsys) -> None:
@@ -28,3 +30,55 @@ def test_console_script_runs_as_module() -> None:
         [sys.executable, "-m", "studio", "--help"], capture_output=True, text=True, check=True
     )
     assert "inspect" in out.stdout and "track" in out.stdout
+
+
+def _studio(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "studio", *args], capture_output=True, text=True, timeout=300
+    )
+
+
+BAD_FILES = {
+    "empty.json": b"",
+    "binary.skeleton": bytes(range(256)) * 4,
+    "truncated.skeleton": b"3\n1\n72057594037944738 0 1 1 1 1 0 0.1 0.2 2\n25\n0.1 0.2",
+    "nan.skeleton": b"1\n1\n7 0 1 1 1 1 0 0 0 2\n25\n" + b"nan 0 3 0 0 0 0 0 0 0 0 2\n" * 25,
+    "words.json": b'[{"bodyIndex": 0, "joints": "abc"}]',
+    "wrong_joints.skeleton": b"1\n1\n7 0 1 1 1 1 0 0 0 2\n24\n" + b"0 0 3 0 0 0 0 0 0 0 0 2\n" * 24,
+    "huge.skeleton": b"1\n1\n7 0 1 1 1 1 0 0 0 2\n25\n" + b"1e30 0 3 0 0 0 0 0 0 0 0 2\n" * 25,
+}
+
+
+def test_bad_recordings_get_one_line_naming_the_file(tmp_path) -> None:
+    for name, data in BAD_FILES.items():
+        f = tmp_path / name
+        f.write_bytes(data)
+        out = _studio("inspect", str(f))
+        assert out.returncode == 2, (name, out.stderr)
+        lines = out.stderr.strip().splitlines()
+        assert len(lines) == 1, (name, out.stderr)
+        assert str(f) in lines[0], (name, lines[0])
+        assert "Traceback" not in out.stderr and out.stdout == ""
+
+
+def test_bad_path_csv_is_one_line(tmp_path) -> None:
+    f = tmp_path / "path.csv"
+    f.write_text("x,y\n0,0\n1,abc\n")
+    out = _studio("track", "--path", str(f))
+    assert out.returncode == 2
+    assert len(out.stderr.strip().splitlines()) == 1 and str(f) in out.stderr
+
+
+def test_studio_run_on_the_default_session(tmp_path) -> None:
+    """The README's first command: the whole chain on the embedded default session."""
+    out = _studio("run", "--json")
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    takes = {Path(t["file"]).name.split(".")[0]: t for t in report["takes"]}
+    assert set(takes) == {"straight_line", "c_shape"}
+    for name, take in takes.items():
+        assert "error" not in take, (name, take.get("error"))
+        assert len(take["demonstrations"]) == 5, name
+        assert take["floor"]["method"] == "fit" and take["floor"]["ok"], name
+        assert take["run"]["max_lateral_m"] < 0.02, name
+        assert take["run"]["constraint_violations"] == 0, name

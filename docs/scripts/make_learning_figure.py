@@ -1,4 +1,4 @@
-"""Draw docs/img/learning_overview.png: demos, GMM ellipses, GMR band, DMP+GMR paths, K curves.
+"""Draw docs/img/learning_overview.png: demos, GMM, GMR band, DMP+GMR paths, K curves, band σ.
 
 Run from the repository root: ``python docs/scripts/make_learning_figure.py`` (needs the ``docs``
 extra, matplotlib). Deterministic: the demos come from ``studio.bench.learn.c_shape_demos``.
@@ -29,13 +29,13 @@ def _ellipse(ax: plt.Axes, mean: np.ndarray, cov: np.ndarray, **kw: object) -> N
 
 def _band(ax: plt.Axes, path: np.ndarray, cov: np.ndarray, color: str) -> None:
     for i in range(0, path.shape[0], 6):
-        _ellipse(ax, path[i], cov[i], facecolor=color, alpha=0.08, edgecolor="none")
+        _ellipse(ax, path[i], cov[i], facecolor=color, alpha=0.2, edgecolor="none")
 
 
 def main() -> None:
     demos = c_shape_demos(5, 200, seed=0)
     skill = fit_dmp_gmr(demos, 6, dt=DT)
-    fig, axes = plt.subplots(1, 4, figsize=(18, 4.8))
+    fig, axes = plt.subplots(1, 5, figsize=(22, 4.8))
 
     ax = axes[0]
     for d in demos:
@@ -51,7 +51,7 @@ def main() -> None:
         _band(ax, q.path, q.covariance, colour)
         ax.plot(q.path[:, 0], q.path[:, 1], color=colour, lw=2, label=f"goal {goal}")
         ax.plot(*goal, "o", color=colour)
-    ax.set_title("demos (grey) and generalised paths ±2σ band")
+    ax.set_title("demos (grey), generalised paths, ±2σ band")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_aspect("equal")
@@ -116,6 +116,21 @@ def main() -> None:
     ax2.set_ylabel("leave-one-demo-out LL per sample")
     ax.legend(fontsize=7, loc="upper center")
     ax2.legend(fontsize=7, loc="center right")
+
+    ax = axes[4]
+    s = r.t / skill.duration
+    spread = np.std(demos, axis=0)  # the demos share the clock: time-normalised as they are
+    old = skill.rollout(start=(0.0, 0.0), goal=(0.0, 2.0), band="forcing").std()
+    for j, (axis, colour) in enumerate([("x", "tab:blue"), ("y", "tab:green")]):
+        ax.plot(
+            s, spread[:, j] * 100, color="0.4", lw=1, ls=("-", "--")[j], label=f"demos' σ_{axis}"
+        )
+        ax.plot(s, r.std()[:, j] * 100, color=colour, lw=2, label=f"band σ_{axis}")
+        ax.plot(s, old[:, j] * 100, color=colour, lw=1, ls=":", label=f"former band σ_{axis}")
+    ax.set_title("band σ vs the demos' spread")
+    ax.set_xlabel("s = t/τ")
+    ax.set_ylabel("σ [cm]")
+    ax.legend(fontsize=7, loc="upper left")
 
     fig.tight_layout()
     OUT.parent.mkdir(parents=True, exist_ok=True)

@@ -10,7 +10,9 @@ Public API (stable)::
     DMP.rollout(start, goal, tau, dt, *, t_end, start_velocity) -> Rollout
     fit_dmp_gmr(demos, n_components, *, dt | times, stiffness, ...) -> DmpGmrSkill
     DmpGmrSkill.rollout(start, goal, tau, dt, ...) -> Rollout (path, covariance, ...)
+    DmpGmrSkill.to_arrays() -> dict;  DmpGmrSkill.from_arrays(d) -> DmpGmrSkill
     fit_trajectory_gmr(demos, n_components, *, dt | times, pca, ...) -> TrajectoryGmr
+    TrajectoryGmr.to_arrays() -> dict;  TrajectoryGmr.from_arrays(d) -> TrajectoryGmr
     select_n_components(data, candidates, *, method="heldout", ...) -> ModelSelection
     fit_pca(X, n_components) -> PCA
 

@@ -35,6 +35,11 @@ a 2nd-order IIR filter (``scipy.signal.lfilter``), with no Python loop over time
 approximation is the linear interpolation of F between samples (error O(h²)·F''); a
 zero-forcing DMP is integrated to rounding error.
 
+Goal-reaching term (used by the DMP+GMR skill's default rollout, not by :class:`DMP`): a
+correction δF = Σ_j c_j u^(j+2), j = 0, 1, 2, over the last part of the movement whose
+coefficients put the state at rest on the goal with zero forcing at the last sample ≤ τ; see
+:func:`reach_goal`.
+
 Demonstration derivatives: a cubic Savitzky–Golay filter spanning 10 % of the demonstration by
 default (``smoothing``), or ``numpy.gradient`` (second order, one-sided at the ends) with
 ``smoothing=0``; see :func:`demo_derivatives`.
@@ -63,6 +68,7 @@ DEFAULT_STIFFNESS = 100.0
 DEFAULT_ALPHA = 2.0
 DEFAULT_N_BASIS = 30
 DEFAULT_SMOOTHING = 0.1
+DEFAULT_GOAL_WINDOW = 0.2
 
 
 # ---------------------------------------------------------------------- functional core
@@ -403,13 +409,112 @@ def run_transformation_system(
     tau: float,
     stiffness: float,
     damping: float,
+    reach_goal_at: int | None = None,
+    goal_window: float = DEFAULT_GOAL_WINDOW,
 ) -> Rollout:
-    """Integrate τ²C̈ = Gᵖ(g − C) − Gᵛ τĊ + F on the grid t (step h = dt/τ in s). F: (M, D)."""
+    """Integrate τ²C̈ = Gᵖ(g − C) − Gᵛ τĊ + F on the grid t (step h = dt/τ in s). F: (M, D).
+
+    With ``reach_goal_at = m`` the forcing after sample m is set to zero and the goal-reaching
+    correction of :func:`reach_goal` is added, so the path is at rest on g from sample m on.
+    """
+    F = np.array(F, dtype=np.float64)
+    if reach_goal_at is not None:
+        F[reach_goal_at + 1 :] = 0.0
     u = stiffness * goal[None, :] + F
     pos, dpos = integrate(u, start, start_velocity * tau, stiffness=stiffness, damping=damping, h=h)
     assert dpos is not None
+    if reach_goal_at is not None:
+        reach_goal(
+            pos,
+            dpos,
+            F,
+            goal,
+            reach_goal_at,
+            stiffness=stiffness,
+            damping=damping,
+            h=h,
+            window=goal_window,
+        )
     acc = (stiffness * (goal - pos) - damping * dpos + F) / tau**2
     return Rollout(t=t, position=pos, velocity=dpos / tau, acceleration=acc, force=F)
+
+
+@lru_cache(maxsize=64)
+def _goal_basis(
+    stiffness: float, damping: float, h: float, m: int, n_total: int, window: float
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Basis of the goal-reaching correction and its exact responses (see :func:`reach_goal`).
+
+    Returns ``(phi, P, V, A_inv)``: phi (n_total, 3) the basis signals φ_j = u^(j+2), j = 0, 1, 2,
+    with u = clip((n − n₀)/(m − n₀), 0, 1) on samples n ≤ m and 0 beyond m; P, V (n_total, 3)
+    the position and s-derivative responses from rest (same exact integrator); A_inv (3, 3) the
+    inverse of the terminal map [P_m; V_m; φ_m].
+    """
+    w = max(3, min(m, round(window * m)))
+    n = np.arange(n_total, dtype=np.float64)
+    u = np.clip((n - (m - w)) / w, 0.0, 1.0)
+    phi = np.stack([u**2, u**3, u**4], axis=1)
+    phi[m + 1 :] = 0.0
+    P, V = integrate(phi, np.zeros(3), np.zeros(3), stiffness=stiffness, damping=damping, h=h)
+    assert V is not None
+    A = np.stack([P[m], V[m], phi[m]])
+    A_inv = np.linalg.inv(A)
+    for a in (phi, P, V, A_inv):
+        a.setflags(write=False)
+    return phi, P, V, A_inv
+
+
+def reach_goal(
+    position: FloatArray,
+    derivative: FloatArray,
+    force: FloatArray,
+    target: FloatArray,
+    m: int,
+    *,
+    stiffness: float,
+    damping: float,
+    h: float,
+    window: float = DEFAULT_GOAL_WINDOW,
+) -> None:
+    """Add the goal-reaching forcing δF so that the movement ends at rest on its target at m.
+
+    The transformation system is linear, so a correction δF(s) = Σ_j c_j φ_j(s) of three
+    basis signals φ_j = u^(j+2) (u rising from 0 to 1 over the last ``window`` of the samples
+    0…m, φ_j = 0 before that window and after m) changes the state by Σ_j c_j (P_j, V_j), with
+    P_j, V_j the exact responses of the same integrator from rest. The three coefficients per
+    dimension solve
+
+        C(s_m) + P(m) c = target,   C'(s_m) + V(m) c = 0,   F(s_m) + φ(m) c = 0,
+
+    i.e. position on the target, zero velocity and zero total forcing at sample m (hence zero
+    acceleration: τ²C̈ = Gᵖ(g − C) − Gᵛ τĊ + F = 0). With F = 0 after m (the caller zeroes it)
+    the state then stays at that equilibrium. The correction's forcing is continuous with a
+    continuous derivative (φ_j and φ_j' vanish where the window starts), zero before the window,
+    and linear in the residual state, so it commutes with the similarity transform S.
+
+    Parameters
+    ----------
+    position, derivative, force : ndarray, shape (M, ...)
+        C, C' (derivative in s) and F on the grid, modified in place; trailing axes are
+        independent channels (dimensions, or an ensemble of deviations).
+    target : ndarray, shape (...)
+        Where C must be at sample m (g for a path, 0 for a deviation).
+    m : int
+        Index of the last sample of the movement (the last grid time ≤ τ), 3 ≤ m < M.
+    stiffness, damping, h : float
+        Gᵖ, Gᵛ and the step in normalised time.
+    window : float
+        Fraction of the samples 0…m over which the correction acts (default 0.2).
+    """
+    M = position.shape[0]
+    phi, P, V, A_inv = _goal_basis(
+        float(stiffness), float(damping), float(h), int(m), int(M), float(window)
+    )
+    res = np.stack([target - position[m], -derivative[m], -force[m]])  # (3, ...)
+    c = np.tensordot(A_inv, res, axes=1)  # (3, ...)
+    position += np.tensordot(P, c, axes=1)
+    derivative += np.tensordot(V, c, axes=1)
+    force += np.tensordot(phi, c, axes=1)
 
 
 # ---------------------------------------------------------------------- the stateful shell

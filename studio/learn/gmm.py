@@ -115,7 +115,8 @@ class GaussianMixture:
     Parameters
     ----------
     priors : array_like, shape (K,)
-        Mixing weights π_k ≥ 0; normalised to sum to 1.
+        Mixing weights π_k ≥ 0; normalised to sum to 1 (left as given when they already do, to
+        rounding, so that a stored model is rebuilt bit for bit).
     means : array_like, shape (K, D)
         Component means μ_k.
     covariances : array_like, shape (K, D, D)
@@ -157,7 +158,8 @@ class GaussianMixture:
             raise DataError("priors and covariances must be finite")
         if np.any(w < 0) or w.sum() <= 0:
             raise DataError("priors must be non-negative and not all zero")
-        w = w / w.sum()
+        if abs(w.sum() - 1.0) > 4.0 * K * np.finfo(np.float64).eps:
+            w = w / w.sum()  # priors that already sum to 1 (to rounding) are kept bit for bit
         S = 0.5 * (S + np.swapaxes(S, 1, 2))
         diag = np.diagonal(S, axis1=1, axis2=2)
         if np.any(diag <= 0):
@@ -375,7 +377,10 @@ def _lloyd(Z: FloatArray, centres: FloatArray) -> NDArray[np.intp]:
         labels = new
         onehot = np.zeros((K, N))
         onehot[labels, cols] = 1.0
-        centres = (onehot @ Z) / counts[:, None]
+        # a cluster can still be empty when duplicates leave fewer distinct points than K:
+        # it keeps its centre
+        filled = counts > 0
+        centres = np.where(filled[:, None], (onehot @ Z) / np.maximum(counts, 1)[:, None], centres)
     return labels
 
 
@@ -479,7 +484,8 @@ def fit_gmm(
 
     EM runs on standardised columns (x − mean)/std and the result is mapped back; adding
     reg/std_j² there is exactly adding ``reg`` to the covariances in the caller's units, so the
-    iterates are those of plain EM (up to rounding). A constant column is left unscaled.
+    iterates are those of plain EM (up to rounding). A constant column (std ≤ 1e-12 × |mean|)
+    is left unscaled.
 
     Parameters
     ----------
@@ -541,7 +547,9 @@ def fit_gmm(
 
     centre = X.mean(axis=0)
     sd = X.std(axis=0)
-    sd = np.where(sd > 1e-300, sd, 1.0)
+    # a column is constant when its spread is at rounding level (the std of n equal floats
+    # is not always exactly 0); it is left unscaled, so its variance floor is absolute
+    sd = np.where(sd > 1e-12 * np.abs(centre) + 1e-300, sd, 1.0)
     Z = (X - centre) / sd
     reg_z = np.maximum(reg / sd**2, _VAR_FLOOR)
     log_sd = float(np.sum(np.log(sd)))

@@ -14,16 +14,29 @@ The GMM's input column is the phase expressed as normalised time, s = −ln(v)/�
 reparameterisation of v): demonstration samples are uniform in s, whereas in v they crowd
 towards 0, which would spend components on the end of the movement.
 
-Band: the position covariance is that of the rollout when the forcing deviates coherently within
-its GMR covariance, δF(s) = v S Σ_f(s)^½ ξ with one ξ ~ N(0, I) for the whole movement. The DMP is
-linear, so δC(t) = G(t) ξ with G obtained by running the same exact integrator on Σ_F^½, and
-Cov C(t) = G Gᵀ. It is zero at the start (fixed) and returns towards zero at the goal (attracting),
-and it does not depend on dt. (Treating the forcing as independent from sample to sample instead
-would shrink the band with dt and is not used.)
+Goal-reaching term (default): a correction δF(s) = Σ_j c_j φ_j(s) acting over the last 20 % of
+the movement makes the path end at rest on the goal at the last sample time ≤ τ, with zero
+total forcing after it (:func:`studio.learn.dmp.reach_goal`); ``reach_goal=False`` gives the plain
+DMP, which with α_v = 2 arrives 1–5 cm short at τ.
+
+Band (default): the demonstrations' spread about the path. Demo i's raw samples, mapped into the
+reference frame by the same S_i as its forcing term, deviate from the reference rollout C_ref by
+e_i(s). A GMM over [s, e] that shares the forcing GMM's components in s (so the same gating
+h_k(s)) has its e-block fitted in closed form (one M-step, responsibilities fixed): per component
+a line ê_k(s) = a_k + b_k (s − μ_s,k) and a residual covariance Σ_e,k. The band of a rollout to
+C₀, g is
+
+    Σ(t) = S [Σ_k h_k(s) (Σ_e,k + ê_k(s) ê_k(s)ᵀ)] Sᵀ,  s = clip(t/τ, 0, 1),  S = S(d_ref → g − C₀),
+
+the GMR second moment of e about the path (an offset between demos and path is part of the
+band). The former band (``band="forcing"``) propagated the GMR forcing covariance as one coherent
+deviation through the double integrator; because that covariance holds the demos' acceleration
+noise, it came out 3–6× wider than the demos' spread. See ``docs/learning.md``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -35,6 +48,7 @@ from numpy.typing import ArrayLike
 from studio.errors import ConfigError, DataError
 from studio.learn.dmp import (
     DEFAULT_ALPHA,
+    DEFAULT_GOAL_WINDOW,
     DEFAULT_SMOOTHING,
     DEFAULT_STIFFNESS,
     Rollout,
@@ -55,6 +69,7 @@ from studio.learn.pca import PCA, fit_pca
 from studio.learn.select import ModelSelection, select_n_components
 
 NComponents = int | Literal["auto"]
+BandMode = Literal["demos", "forcing"]
 
 
 def _demos(
@@ -105,6 +120,162 @@ def _sqrtm_psd(C: FloatArray) -> FloatArray:
     return (V * np.sqrt(np.maximum(w, 0.0))[:, None, :]) @ np.swapaxes(V, 1, 2)
 
 
+# ---------------------------------------------------------------------- serialisation
+ArrayDict = dict[str, np.ndarray | float | str]
+_FORMAT_VERSION = 1.0
+
+
+def _field(d: dict[str, object], key: str, *, kind: str) -> object:
+    if not isinstance(d, dict):
+        raise DataError(f"{kind}: expected a dict of arrays, got {type(d).__name__}")
+    if key not in d:
+        raise DataError(f"{kind} field {key!r} is missing")
+    return d[key]
+
+
+def _array(
+    d: dict[str, object], key: str, *, kind: str, ndim: int, shape: tuple[int | None, ...] = ()
+) -> FloatArray:
+    """A finite float array from ``d[key]`` with ``ndim`` axes (``shape``: None = any)."""
+    raw = _field(d, key, kind=kind)
+    try:
+        a = np.array(raw, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise DataError(f"{kind} field {key!r} is not a numeric array") from None
+    want = shape or (None,) * ndim
+    if a.ndim != ndim or any(w is not None and w != n for w, n in zip(want, a.shape, strict=True)):
+        wanted = "(" + ", ".join("n" if w is None else str(w) for w in want) + ")"
+        raise DataError(f"{kind} field {key!r} must have shape {wanted}, got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise DataError(f"{kind} field {key!r} contains NaN or infinite values")
+    return a
+
+
+def _scalar(d: dict[str, object], key: str, *, kind: str, positive: bool = True) -> float:
+    a = _array(d, key, kind=kind, ndim=0)
+    if positive and not a > 0:
+        raise DataError(f"{kind} field {key!r} must be > 0, got {float(a)}")
+    return float(a)
+
+
+def _choice(d: dict[str, object], key: str, options: tuple[str, ...], *, kind: str) -> str:
+    v = _field(d, key, kind=kind)
+    if isinstance(v, np.ndarray) and v.ndim == 0:
+        v = v.item()
+    if not isinstance(v, str) or v not in options:
+        raise DataError(f"{kind} field {key!r} must be one of {options}, got {v!r}")
+    return v
+
+
+def _check_psd(C: FloatArray, key: str, kind: str) -> None:
+    if not np.allclose(C, np.swapaxes(C, -1, -2), rtol=0.0, atol=1e-12 * max(1.0, np.abs(C).max())):
+        raise DataError(f"{kind} field {key!r} is not symmetric")
+    w = np.linalg.eigvalsh(C)
+    if np.any(w < -1e-10 * max(1.0, float(np.abs(w).max()))):
+        raise DataError(f"{kind} field {key!r} is not positive semi-definite")
+
+
+def _gmm_arrays(model: GaussianMixture, prefix: str) -> ArrayDict:
+    return {
+        f"{prefix}priors": np.array(model.priors),
+        f"{prefix}means": np.array(model.means),
+        f"{prefix}covariances": np.array(model.covariances),
+        f"{prefix}n_iter": float(model.n_iter),
+        f"{prefix}converged": float(model.converged),
+        f"{prefix}log_likelihood_history": np.array(model.log_likelihood_history),
+    }
+
+
+def _gmm_from(d: dict[str, object], prefix: str, kind: str) -> GaussianMixture:
+    means = _array(d, f"{prefix}means", kind=kind, ndim=2)
+    K, D = means.shape
+    priors = _array(d, f"{prefix}priors", kind=kind, ndim=1, shape=(K,))
+    if np.any(priors < 0) or priors.sum() <= 0:
+        raise DataError(f"{kind} field {prefix + 'priors'!r} must be non-negative, not all zero")
+    covs = _array(d, f"{prefix}covariances", kind=kind, ndim=3, shape=(K, D, D))
+    _check_psd(covs, f"{prefix}covariances", kind)
+    hist = _array(d, f"{prefix}log_likelihood_history", kind=kind, ndim=1)
+    try:
+        return GaussianMixture(
+            priors=priors,
+            means=means,
+            covariances=covs,
+            n_iter=int(_scalar(d, f"{prefix}n_iter", kind=kind, positive=False)),
+            converged=bool(_scalar(d, f"{prefix}converged", kind=kind, positive=False)),
+            log_likelihood_history=hist,
+        )
+    except DataError as exc:
+        raise DataError(f"{kind} field {prefix + 'covariances'!r}: {exc}") from None
+
+
+def _rows_arrays(parts: tuple[FloatArray, ...], prefix: str) -> ArrayDict:
+    return {
+        f"{prefix}rows": np.concatenate(parts, axis=0),
+        f"{prefix}lengths": np.array([p.shape[0] for p in parts], dtype=np.int64),
+    }
+
+
+def _rows_from(d: dict[str, object], prefix: str, n_cols: int, kind: str) -> tuple[FloatArray, ...]:
+    rows = _array(d, f"{prefix}rows", kind=kind, ndim=2, shape=(None, n_cols))
+    lengths = _array(d, f"{prefix}lengths", kind=kind, ndim=1)
+    if np.any(lengths < 1) or np.any(lengths != np.round(lengths)) or lengths.sum() != len(rows):
+        raise DataError(
+            f"{kind} field {prefix + 'lengths'!r} must be positive integers summing to "
+            f"{len(rows)} (the rows)"
+        )
+    cuts = np.cumsum(lengths.astype(np.int64))[:-1]
+    return tuple(np.split(rows, cuts, axis=0))
+
+
+def _selection_arrays(sel: ModelSelection | None) -> ArrayDict:
+    if sel is None:
+        return {}
+    out: ArrayDict = {
+        "selection.candidates": np.array(sel.candidates, dtype=np.int64),
+        "selection.bic": np.array(sel.bic),
+        "selection.aic": np.array(sel.aic),
+        "selection.best": float(sel.best),
+        "selection.method": str(sel.method),
+    }
+    for name in ("heldout", "heldout_se", "heldout_folds"):
+        value = getattr(sel, name)
+        if value is not None:
+            out[f"selection.{name}"] = np.array(value)
+    return out
+
+
+def _selection_from(d: dict[str, object], kind: str) -> ModelSelection | None:
+    if "selection.candidates" not in d:
+        return None
+    cand = _array(d, "selection.candidates", kind=kind, ndim=1)
+    C = cand.shape[0]
+    opt = {}
+    for name, ndim in (("heldout", 1), ("heldout_se", 1), ("heldout_folds", 2)):
+        key = f"selection.{name}"
+        opt[name] = (
+            _array(d, key, kind=kind, ndim=ndim, shape=(C,) + (None,) * (ndim - 1))
+            if key in d
+            else None
+        )
+    return ModelSelection(
+        candidates=cand.astype(np.int64),
+        bic=_array(d, "selection.bic", kind=kind, ndim=1, shape=(C,)),
+        aic=_array(d, "selection.aic", kind=kind, ndim=1, shape=(C,)),
+        heldout=opt["heldout"],
+        heldout_se=opt["heldout_se"],
+        heldout_folds=opt["heldout_folds"],
+        best=int(_scalar(d, "selection.best", kind=kind)),
+        method=_choice(d, "selection.method", ("heldout", "bic", "aic"), kind=kind),
+    )
+
+
+def _check_format(d: dict[str, object], kind: str) -> None:
+    fmt = _choice(d, "format", (kind,), kind=kind)
+    version = _scalar(d, "version", kind=kind)
+    if version != _FORMAT_VERSION:
+        raise DataError(f"{fmt} field 'version' must be {_FORMAT_VERSION}, got {version}")
+
+
 @dataclass(frozen=True)
 class DmpGmrSkill:
     """A DMP whose forcing term is a GMR over the phase, learnt from several demos (seed 1).
@@ -127,6 +298,11 @@ class DmpGmrSkill:
         GMR output covariance used for the band.
     training_data : tuple of ndarray, each (n_i, D + 1)
         The pooled [s, f] rows per demonstration (e.g. for :func:`select_n_components`).
+    band_lines : ndarray, shape (K, 2, D)
+        Band model, per component k: the line ê_k(s) = a_k + b_k (s − μ_s,k) of the demos'
+        deviation e from the reference path (rows a_k, b_k; units, units per unit s).
+    band_covariances : ndarray, shape (K, D, D)
+        Band model: the residual covariance Σ_e,k about that line (units²).
     selection : ModelSelection or None
         The K-selection curves when ``n_components="auto"``.
     """
@@ -142,12 +318,81 @@ class DmpGmrSkill:
     scaling: Scaling
     covariance: CovarianceMode
     training_data: tuple[FloatArray, ...]
+    band_lines: FloatArray
+    band_covariances: FloatArray
     selection: ModelSelection | None = None
 
     @property
     def n_dims(self) -> int:
         """D."""
         return int(self.start.shape[0])
+
+    def to_arrays(self) -> ArrayDict:
+        """The fitted skill as plain arrays, floats and strings (no pickle; :meth:`from_arrays`).
+
+        Keys: ``format`` ("DmpGmrSkill"), ``version``, ``gmm.priors`` (K,), ``gmm.means``
+        (K, D + 1), ``gmm.covariances`` (K, D + 1, D + 1), ``gmm.n_iter``, ``gmm.converged``,
+        ``gmm.log_likelihood_history`` (n,), ``start``/``goal`` (D,), ``duration``, ``dt``
+        (seconds), ``stiffness``, ``damping``, ``alpha``, ``scaling``, ``covariance``,
+        ``band_lines`` (K, 2, D), ``band_covariances`` (K, D, D), ``training.rows``
+        (Σn_i, D + 1) with ``training.lengths`` (n,), and ``selection.*`` when K was chosen by
+        ``"auto"``. Every value is a copy; ``np.savez(path, **skill.to_arrays())`` stores it.
+        """
+        out: ArrayDict = {"format": "DmpGmrSkill", "version": _FORMAT_VERSION}
+        out.update(_gmm_arrays(self.gmm, "gmm."))
+        out.update(
+            {
+                "start": np.array(self.start),
+                "goal": np.array(self.goal),
+                "duration": float(self.duration),
+                "dt": float(self.dt),
+                "stiffness": float(self.stiffness),
+                "damping": float(self.damping),
+                "alpha": float(self.alpha),
+                "scaling": str(self.scaling),
+                "covariance": str(self.covariance),
+                "band_lines": np.array(self.band_lines),
+                "band_covariances": np.array(self.band_covariances),
+            }
+        )
+        out.update(_rows_arrays(self.training_data, "training."))
+        out.update(_selection_arrays(self.selection))
+        return out
+
+    @classmethod
+    def from_arrays(cls, d: dict[str, object]) -> DmpGmrSkill:
+        """Rebuild a skill from :meth:`to_arrays` output (exact round trip), validating it.
+
+        Also accepts what ``np.load`` gives back for an ``.npz`` (0-d arrays for the floats and
+        strings). Raises :class:`DataError` naming the field on a missing key, a wrong shape, a
+        non-finite value, a covariance that is not symmetric positive (semi-)definite, a bad
+        option string or a non-positive duration, sample period or gain.
+        """
+        kind = "DmpGmrSkill"
+        _check_format(d, kind)
+        gmm = _gmm_from(d, "gmm.", kind)
+        K, D = gmm.n_components, gmm.n_dims - 1
+        if D < 1:
+            raise DataError(f"{kind} field 'gmm.means' must have at least 2 columns [s, f]")
+        lines = _array(d, "band_lines", kind=kind, ndim=3, shape=(K, 2, D))
+        bcov = _array(d, "band_covariances", kind=kind, ndim=3, shape=(K, D, D))
+        _check_psd(bcov, "band_covariances", kind)
+        return cls(
+            gmm=gmm,
+            start=_array(d, "start", kind=kind, ndim=1, shape=(D,)),
+            goal=_array(d, "goal", kind=kind, ndim=1, shape=(D,)),
+            duration=_scalar(d, "duration", kind=kind),
+            dt=_scalar(d, "dt", kind=kind),
+            stiffness=_scalar(d, "stiffness", kind=kind),
+            damping=_scalar(d, "damping", kind=kind),
+            alpha=_scalar(d, "alpha", kind=kind),
+            scaling=_choice(d, "scaling", ("invariant", "seed", "none"), kind=kind),  # type: ignore[arg-type]
+            covariance=_choice(d, "covariance", ("exact", "seed"), kind=kind),  # type: ignore[arg-type]
+            training_data=_rows_from(d, "training.", D + 1, kind),
+            band_lines=lines,
+            band_covariances=bcov,
+            selection=_selection_from(d, kind),
+        )
 
     def forcing(self, s: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """GMR of the reference-frame f at normalised times s (M,): mean (M, D), cov (M, D, D)."""
@@ -160,6 +405,26 @@ class DmpGmrSkill:
             covariance=self.covariance,
         )
 
+    def gating(self, s: ArrayLike) -> FloatArray:
+        """GMR weights h_k(s) of the forcing GMM's components at normalised times s (M,): (M, K)."""
+        x = np.asarray(s, dtype=np.float64).reshape(-1, 1)
+        return self.gmm.marginal([0]).responsibilities(x)
+
+    def demo_second_moment(self, s: ArrayLike) -> FloatArray:
+        """E[e eᵀ | s] of the demos' deviation e from the path, reference frame: (M, D, D).
+
+        GMR of the band model: Σ_k h_k(s) (Σ_e,k + ê_k(s) ê_k(s)ᵀ), ê_k(s) = a_k + b_k (s − μ_s,k)
+        (:attr:`band_lines`, :attr:`band_covariances`); units² of the demonstrations.
+        """
+        sq = np.clip(np.asarray(s, dtype=np.float64).reshape(-1), 0.0, 1.0)
+        h = self.gating(sq)  # (M, K)
+        ds = sq[:, None] - self.gmm.means[None, :, 0]
+        e = self.band_lines[None, :, 0, :] + ds[:, :, None] * self.band_lines[None, :, 1, :]
+        K, D = self.band_covariances.shape[0], self.n_dims
+        out = (h @ self.band_covariances.reshape(K, D * D)).reshape(-1, D, D)
+        he = e * h[:, :, None]
+        return out + np.swapaxes(he, 1, 2) @ e
+
     def rollout(
         self,
         start: ArrayLike | None = None,
@@ -169,7 +434,9 @@ class DmpGmrSkill:
         *,
         t_end: float | None = None,
         start_velocity: ArrayLike | None = None,
-        band: bool = True,
+        band: bool | BandMode = True,
+        reach_goal: bool = True,
+        goal_window: float = DEFAULT_GOAL_WINDOW,
     ) -> Rollout:
         """One generalised path from ``start`` to ``goal`` in ``tau`` seconds, with its band.
 
@@ -185,27 +452,52 @@ class DmpGmrSkill:
             Last sample time, seconds (may exceed τ); default τ.
         start_velocity : array_like, shape (D,), optional
             Ċ(0), units per second; default zero.
-        band : bool
-            Compute ``covariance`` (position, (M, D, D)) and ``force_covariance``.
+        band : bool or {"demos", "forcing"}
+            ``True`` / ``"demos"`` (default): ``covariance`` is the between-demonstration
+            covariance of the path, S Σ_demo(t) Sᵀ (module docstring). ``"forcing"``: the former
+            band, the GMR forcing covariance propagated as one coherent deviation (it includes
+            the demos' acceleration noise and is 3–6× wider than their spread; kept for
+            comparison). ``False``: no band (``covariance`` is None).
+        reach_goal : bool
+            Add the goal-reaching correction (:func:`studio.learn.dmp.reach_goal`): the path is
+            at rest on ``goal`` at the last sample time ≤ τ and stays there; the forcing is zero
+            after it. ``False``: the plain DMP, whose GMR forcing is held at its s = 1 value past
+            τ and fades with v (the path then ends short of the goal at τ).
+        goal_window : float
+            Fraction of the movement (its end) over which the goal-reaching correction acts.
 
         Returns
         -------
         Rollout
-            ``path`` (M, D), ``covariance`` (M, D, D), ``t`` (M,), velocities, accelerations.
+            ``path`` (M, D), ``covariance`` (M, D, D) units², ``t`` (M,) seconds, velocities,
+            accelerations, ``force`` (M, D) and ``force_covariance`` (M, D, D) of the GMR forcing.
         """
         D = self.n_dims
         C0 = _point(start, self.start, "start")
         g = _point(goal, self.goal, "goal")
         v0 = _point(start_velocity, np.zeros(D), "start_velocity")
         tau_ = self.duration if tau is None else float(tau)
-        t, h = _time_grid(tau_, self.dt if dt is None else float(dt), t_end)
+        dt_ = self.dt if dt is None else float(dt)
+        if band not in (True, False, "demos", "forcing"):
+            raise ConfigError(f"band must be a bool, 'demos' or 'forcing', got {band!r}")
+        if not (math.isfinite(goal_window) and 0 < goal_window <= 1):
+            raise ConfigError(f"goal_window must be a fraction in (0, 1], got {goal_window}")
+        t_out, h = _time_grid(tau_, dt_, t_end)
+        n_out = t_out.shape[0]
+        m = math.floor(tau_ / dt_ + 1e-9)  # last sample at or before τ
+        m_goal = m if (reach_goal and m >= 3) else None
+        n = max(n_out, m + 1) if m_goal is not None else n_out
+        t = np.arange(n) * dt_
         s = t / tau_
         v = phase(s, self.alpha)
         S = similarity(self.goal - self.start, g - C0, self.scaling)
         # no extrapolation past the demonstrated phase: beyond s = 1 the GMR is held at its
-        # s = 1 value (as the DMP's normalised basis does) and v alone fades the forcing out
-        f_mean, f_cov = self.forcing(np.clip(s, 0.0, 1.0))
+        # s = 1 value (as the DMP's normalised basis does) and v fades the forcing out; with
+        # the goal-reaching correction the forcing is zero after sample m instead
+        sc = np.clip(s, 0.0, 1.0)
+        f_mean, f_cov = self.forcing(sc)
         F = v[:, None] * (f_mean @ S.T)
+        kw = {"stiffness": self.stiffness, "damping": self.damping, "h": h}
         r = run_transformation_system(
             F,
             t,
@@ -216,28 +508,32 @@ class DmpGmrSkill:
             tau=tau_,
             stiffness=self.stiffness,
             damping=self.damping,
+            reach_goal_at=m_goal,
+            goal_window=goal_window,
         )
-        if not band:
-            return r
+        cut = slice(0, n_out)
+        if band is False:
+            return Rollout(
+                t=r.t[cut],
+                position=r.position[cut],
+                velocity=r.velocity[cut],
+                acceleration=r.acceleration[cut],
+                force=r.force[cut],
+            )
         F_cov = (v**2)[:, None, None] * (S @ f_cov @ S.T)
-        G, _ = integrate(
-            _sqrtm_psd(F_cov),
-            np.zeros((D, D)),
-            np.zeros((D, D)),
-            stiffness=self.stiffness,
-            damping=self.damping,
-            h=h,
-            velocity=False,
-        )
-        cov = G @ np.swapaxes(G, 1, 2)
+        if band == "forcing":
+            G, _ = integrate(_sqrtm_psd(F_cov), np.zeros((D, D)), np.zeros((D, D)), **kw)
+            cov = G @ np.swapaxes(G, 1, 2)
+        else:
+            cov = S @ self.demo_second_moment(sc) @ S.T
         return Rollout(
-            t=r.t,
-            position=r.position,
-            velocity=r.velocity,
-            acceleration=r.acceleration,
-            force=r.force,
-            covariance=cov,
-            force_covariance=F_cov,
+            t=r.t[cut],
+            position=r.position[cut],
+            velocity=r.velocity[cut],
+            acceleration=r.acceleration[cut],
+            force=r.force[cut],
+            covariance=cov[cut],
+            force_covariance=F_cov[cut],
         )
 
 
@@ -318,7 +614,14 @@ def fit_dmp_gmr(
     kw: dict[str, object] = {"seed": seed, "reg": reg, "tol": tol, "max_iter": max_iter}
     kw["init"] = init
     model, selection = _fit_mixture(parts, n_components, candidates, kw)
-    return DmpGmrSkill(
+    D = starts.shape[1]
+    start_ref = starts.mean(axis=0)
+    band_demos = []
+    for (t, y), (_, _, c), d_i in zip(data, targets, goals - starts, strict=True):
+        S_i = similarity(d_i, d_ref, scaling)
+        s_raw = (t - t[0]) / (t[-1] - t[0])
+        band_demos.append((s_raw, start_ref + (y - c[0]) @ S_i.T, c[0]))
+    skill = DmpGmrSkill(
         gmm=model,
         start=starts.mean(axis=0),
         goal=goals.mean(axis=0),
@@ -330,8 +633,53 @@ def fit_dmp_gmr(
         scaling=scaling,
         covariance=covariance,
         training_data=tuple(parts),
+        band_lines=np.zeros((model.n_components, 2, D)),
+        band_covariances=np.zeros((model.n_components, D, D)),
         selection=selection,
     )
+    lines, covs = _band_model(skill, band_demos, reg)
+    return dataclasses.replace(skill, band_lines=lines, band_covariances=covs)
+
+
+def _band_model(
+    skill: DmpGmrSkill, demos: list[tuple[FloatArray, FloatArray, FloatArray]], reg: float
+) -> tuple[FloatArray, FloatArray]:
+    """Fit the band model (lines (K, 2, D), covariances (K, D, D)) on the demos' deviations.
+
+    ``demos``: per demo (s (n_i,), raw points (n_i, D) mapped into the reference frame,
+    smoothed start (D,)). The deviation e = y − C_ref(s), C_ref the default rollout from the
+    skill's start to its goal (sampled at 1/1000 of τ and linearly interpolated at each s). For
+    component k, with responsibilities h_k(s_n) of the forcing GMM (fixed: no EM), the line
+    minimises Σ_n h_nk ‖e_n − a − b (s_n − μ_s,k)‖² and Σ_e,k = Σ_n h_nk r_n r_nᵀ / Σ_n h_nk
+    + reg·I, r_n the residual: the e-block of a GMM over [s, e] whose components in s are the
+    forcing GMM's, fitted by one M-step.
+    """
+    ref = skill.rollout(tau=1.0, dt=1e-3, band=False)
+    rows_s, rows_e = [], []
+    for s, y, _ in demos:
+        path = np.column_stack([np.interp(s, ref.t, ref.position[:, j]) for j in range(y.shape[1])])
+        rows_s.append(s)
+        rows_e.append(y - path)
+    s = np.concatenate(rows_s)
+    e = np.concatenate(rows_e)
+    h = skill.gating(s)  # (N, K)
+    x = s[:, None] - skill.gmm.means[None, :, 0]
+    s0, s1, s2 = h.sum(0), (h * x).sum(0), (h * x * x).sum(0)
+    y0, y1 = h.T @ e, (h * x).T @ e  # (K, D)
+    det = s0 * s2 - s1 * s1
+    ok = det > 1e-12 * np.maximum(s0 * s2, 1e-300)
+    a = np.where(
+        ok[:, None], (s2[:, None] * y0 - s1[:, None] * y1) / np.where(ok, det, 1)[:, None], 0
+    )
+    b = np.where(
+        ok[:, None], (s0[:, None] * y1 - s1[:, None] * y0) / np.where(ok, det, 1)[:, None], 0
+    )
+    a = np.where(ok[:, None], a, y0 / np.maximum(s0, 1e-300)[:, None])
+    r = e[:, None, :] - a[None] - x[:, :, None] * b[None]  # (N, K, D)
+    hr = r * h[:, :, None]
+    cov = np.einsum("nkd,nke->kde", hr, r) / np.maximum(s0, 1e-300)[:, None, None]
+    cov += reg * np.eye(e.shape[1])
+    return np.stack([a, b], axis=1), 0.5 * (cov + np.swapaxes(cov, 1, 2))
 
 
 @dataclass(frozen=True)
@@ -361,6 +709,62 @@ class TrajectoryGmr:
     covariance: CovarianceMode
     training_data: tuple[FloatArray, ...]
     selection: ModelSelection | None = None
+
+    def to_arrays(self) -> ArrayDict:
+        """The model as plain arrays, floats and strings (no pickle); see :meth:`from_arrays`.
+
+        Keys: ``format`` ("TrajectoryGmr"), ``version``, ``gmm.*`` (as for
+        :meth:`DmpGmrSkill.to_arrays`, over [s, z_1 … z_q]), ``duration`` (s),
+        ``normalised_time`` (1.0/0.0), ``covariance``, ``training.rows``/``training.lengths``,
+        ``pca.mean`` (D,), ``pca.components`` (q, D), ``pca.explained_variance`` (q,),
+        ``pca.explained_variance_ratio`` (q,) when a PCA was used, and ``selection.*``.
+        """
+        out: ArrayDict = {"format": "TrajectoryGmr", "version": _FORMAT_VERSION}
+        out.update(_gmm_arrays(self.gmm, "gmm."))
+        out["duration"] = float(self.duration)
+        out["normalised_time"] = float(self.normalised_time)
+        out["covariance"] = str(self.covariance)
+        out.update(_rows_arrays(self.training_data, "training."))
+        if self.pca is not None:
+            out["pca.mean"] = np.array(self.pca.mean)
+            out["pca.components"] = np.array(self.pca.components)
+            out["pca.explained_variance"] = np.array(self.pca.explained_variance)
+            out["pca.explained_variance_ratio"] = np.array(self.pca.explained_variance_ratio)
+        out.update(_selection_arrays(self.selection))
+        return out
+
+    @classmethod
+    def from_arrays(cls, d: dict[str, object]) -> TrajectoryGmr:
+        """Rebuild from :meth:`to_arrays` output (exact round trip); :class:`DataError` naming
+        the field on a missing key, wrong shape, non-finite value or bad covariance."""
+        kind = "TrajectoryGmr"
+        _check_format(d, kind)
+        gmm = _gmm_from(d, "gmm.", kind)
+        q = gmm.n_dims - 1
+        if q < 1:
+            raise DataError(f"{kind} field 'gmm.means' must have at least 2 columns [s, y]")
+        pca = None
+        if "pca.components" in d or "pca.mean" in d:
+            W = _array(d, "pca.components", kind=kind, ndim=2, shape=(q, None))
+            pca = PCA(
+                mean=_array(d, "pca.mean", kind=kind, ndim=1, shape=(W.shape[1],)),
+                components=W,
+                explained_variance=_array(
+                    d, "pca.explained_variance", kind=kind, ndim=1, shape=(q,)
+                ),
+                explained_variance_ratio=_array(
+                    d, "pca.explained_variance_ratio", kind=kind, ndim=1, shape=(q,)
+                ),
+            )
+        return cls(
+            gmm=gmm,
+            pca=pca,
+            duration=_scalar(d, "duration", kind=kind),
+            normalised_time=bool(_scalar(d, "normalised_time", kind=kind, positive=False)),
+            covariance=_choice(d, "covariance", ("exact", "seed"), kind=kind),  # type: ignore[arg-type]
+            training_data=_rows_from(d, "training.", q + 1, kind),
+            selection=_selection_from(d, kind),
+        )
 
     def predict(self, time: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Mean (M, D) and covariance (M, D, D) at the GMM's time values ``time`` (M,).

@@ -32,7 +32,9 @@ def test_dmp_gmr_generalises_the_demos(demos: list[np.ndarray]) -> None:
     mean_demo = np.mean(demos, axis=0)
     assert np.max(np.abs(r.path - mean_demo)) < 0.03
     std = r.std()
-    assert np.all(std[0] == 0.0)  # the start is fixed
+    # the band is the demos' spread about the path: ~the 5 mm jitter at the start, where the
+    # mapped demos coincide (the former forcing-propagated band was exactly 0 there)
+    assert np.all(std[0] < 0.01)
     assert std[100, 0] > 0.01  # the bulge is uncertain
     assert np.all(np.linalg.eigvalsh(r.covariance) > -1e-12)
     # the band covers the spread of the demos at mid-movement (x)

@@ -78,12 +78,13 @@ def figures() -> None:
     plt.close(fig)
 
     fig, ax = plt.subplots(1, 2, figsize=(10, 4.5))
-    for sc in ("seed", "field"):
-        o = track(path, scenario=sc, compensator="dob", offset_start=True, duration_s=6,
+    for sc, direction in (("seed", "left"), ("field", "left"), ("field", "right")):
+        p = c_shape_path(direction=direction)
+        o = track(p, scenario=sc, compensator="dob", offset_start=True, duration_s=6,
                   stop_at_end=False)  # fmt: skip
-        ax[0].plot(o.t, o.lateral * 100, label=f"{sc}")
-        ax[1].plot(o.pose[:, 0], o.pose[:, 1], label=f"{sc}")
-    ax[1].plot(path[:, 0], path[:, 1], "k--", lw=0.8, label="path")
+        ax[0].plot(o.t, o.lateral * 100, label=f"{sc}, {direction} C")
+        ax[1].plot(o.pose[:, 0], o.pose[:, 1], label=f"{sc}, {direction} C")
+        ax[1].plot(p[:2000:10, 0], p[:2000:10, 1], "k--", lw=0.6)
     ax[0].axhline(1.0, color="grey", lw=0.5)
     ax[0].set_xlabel("t [s]")
     ax[0].set_ylabel("lateral [cm]")

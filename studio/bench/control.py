@@ -4,6 +4,10 @@ All on the benchmark C-shape (semicircle R = 1.5 m then a straight, 0.4 m/s, 20 
 scenario ``seed`` unless a row says otherwise, in one run on one machine. ``ours_s`` and
 ``peer_s`` are median seconds per control step, except the closed-loop rows (seconds of wall time
 per simulated second). Speed is measured here, never asserted in tests.
+
+The rebuilt-MPC peer is the fair straightforward implementation (numpy condensing of the
+world-frame LTV model every step, OSQP set up once and updated, DARE cached per linearisation
+point and rotated), not one that re-solves the DARE and re-runs the OSQP setup every step.
 """
 
 from __future__ import annotations
@@ -16,9 +20,11 @@ from studio.control.reference import c_shape_path
 from studio.control.track import TrackResult, track
 
 
-def _run(controller: str = "mpc", *, duration: float, **kw: object) -> TrackResult:
+def _run(
+    controller: str = "mpc", *, duration: float, path: np.ndarray | None = None, **kw: object
+) -> TrackResult:
     return track(
-        c_shape_path(),
+        c_shape_path() if path is None else path,
         duration_s=duration,
         stop_at_end=False,
         controller=controller,
@@ -42,14 +48,18 @@ def run(*, quick: bool = False) -> list[BenchRow]:
     dur = 20.0
     reps = 1 if quick else 3
     rows: list[BenchRow] = []
+    solver = MPCConfig().resolved_solver  # the default: DAQP when importable
     ours = _best_of(reps, lambda: _run(duration=dur, scenario="seed", compensator="dob"))
-    ours_d = _best_of(
+    ours_o = _best_of(
         reps,
         lambda: _run(
-            duration=dur, scenario="seed", compensator="dob", mpc_config=MPCConfig(solver="daqp")
+            duration=dur, scenario="seed", compensator="dob", mpc_config=MPCConfig(solver="osqp")
         ),
     )
-    reb = _run("rebuilt_mpc", duration=2.0 if quick else 5.0, scenario="seed")
+    reb = _best_of(
+        1 if quick else 2,
+        lambda: _run("rebuilt_mpc", duration=2.0 if quick else 5.0, scenario="seed"),
+    )
     lqr = _best_of(reps, lambda: _run("lqr", duration=dur, scenario="seed"))
     pp = _best_of(reps, lambda: _run("pure_pursuit", duration=dur, scenario="seed"))
     ours_none = _run(duration=dur, scenario="seed", compensator="none")
@@ -57,9 +67,9 @@ def run(*, quick: bool = False) -> list[BenchRow]:
     rows.append(
         BenchRow(
             "control",
-            "MPC step (estimator+dob+MPC), OSQP fallback",
+            f"MPC step (estimator+dob+MPC), {solver.upper()} when constrained",
             med(ours),
-            "rebuilt condensed MPC (OSQP setup + DARE per step)",
+            "rebuilt condensed MPC (numpy condensing + OSQP update per step, DARE cached)",
             med(reb),
             "<= 40 µs",
             f"ours {_acc(ours)}; rebuilt {_acc(reb)} over {reb.duration_s:.0f} s, no compensator",
@@ -68,12 +78,13 @@ def run(*, quick: bool = False) -> list[BenchRow]:
     rows.append(
         BenchRow(
             "control",
-            "MPC step, DAQP fallback",
-            med(ours_d),
-            "same, OSQP fallback",
+            "MPC step, OSQP when constrained",
+            med(ours_o),
+            f"same, {solver.upper()}",
             med(ours),
             "<= 40 µs",
-            _acc(ours_d),
+            f"{_acc(ours_o)}; max |Δκ command| vs {solver.upper()} "
+            f"{np.max(np.abs(ours_o.kappa_cmd - ours.kappa_cmd)):.1e} 1/m",
         )
     )
     for name, r in (("LQR (clipped)", lqr), ("pure pursuit 0.3 m", pp)):
@@ -90,15 +101,15 @@ def run(*, quick: bool = False) -> list[BenchRow]:
             )
         )
     qp = ours.status == "qp"
-    qp_d = ours_d.status == "qp"
-    if np.any(qp) and np.any(qp_d):
+    qp_o = ours_o.status == "qp"
+    if np.any(qp) and np.any(qp_o):
         rows.append(
             BenchRow(
                 "control",
-                "QP solve when constrained: DAQP",
-                float(np.median(ours_d.solve_s[qp_d])),
-                "OSQP (warm, fixed pattern, eps 1e-5)",
+                f"QP solve when constrained: {solver.upper()}",
                 float(np.median(ours.solve_s[qp])),
+                "OSQP (warm, fixed pattern, eps 1e-5)",
+                float(np.median(ours_o.solve_s[qp_o])),
                 "",
                 f"{int(qp.sum())} of {qp.shape[0]} steps needed a QP; the rest took the "
                 f"unconstrained optimum in {np.median(ours.solve_s[~qp]) * 1e6:.1f} µs",
@@ -113,23 +124,41 @@ def run(*, quick: bool = False) -> list[BenchRow]:
             reb.wall_s / reb.duration_s,
             ">= 200x real time",
             f"ours {ours.duration_s / ours.wall_s:.0f}x real time (quietest of {reps}), "
-            f"daqp {ours_d.duration_s / ours_d.wall_s:.0f}x",
+            f"OSQP {ours_o.duration_s / ours_o.wall_s:.0f}x, rebuilt "
+            f"{reb.duration_s / reb.wall_s:.0f}x",
         )
     )
-    field = _best_of(reps, lambda: _run(duration=dur, scenario="field", compensator="dob"))
-    fs = field.summary()
-    rows.append(
-        BenchRow(
-            "control",
-            "closed loop, field scenario",
-            field.wall_s / field.duration_s,
-            "",
-            None,
-            ">= 200x real time",
-            f"{field.duration_s / field.wall_s:.0f}x; max lat {fs['max_lateral_m'] * 100:.3f} cm, "
-            f"max heading {fs['max_heading_deg']:.2f}° (all {fs['max_heading_deg_all']:.2f}°)",
+    for direction in ("left", "right"):
+        path = c_shape_path(direction=direction)
+        field = _best_of(
+            reps, lambda p=path: _run(duration=dur, scenario="field", compensator="dob", path=p)
         )
-    )
+        field_o = _best_of(
+            reps,
+            lambda p=path: _run(
+                duration=dur,
+                scenario="field",
+                compensator="dob",
+                path=p,
+                mpc_config=MPCConfig(actuator_tau=0.08, solver="osqp"),
+            ),
+        )
+        fs = field.summary()
+        rows.append(
+            BenchRow(
+                "control",
+                f"closed loop, field scenario, {direction} C",
+                field.wall_s / field.duration_s,
+                "same, OSQP",
+                field_o.wall_s / field_o.duration_s,
+                ">= 200x real time",
+                f"{field.duration_s / field.wall_s:.0f}x (OSQP "
+                f"{field_o.duration_s / field_o.wall_s:.0f}x), "
+                f"{int(np.count_nonzero(field.status == 'qp'))} QP steps; max lat "
+                f"{fs['max_lateral_m'] * 100:.3f} cm, max heading {fs['max_heading_deg']:.2f}° "
+                f"(all {fs['max_heading_deg_all']:.2f}°)",
+            )
+        )
     return rows
 
 

@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import osqp
@@ -53,6 +53,14 @@ import scipy.sparse as sp
 
 from studio.errors import ConfigError
 from studio.robot.bit6naza import Bit6NazaParams
+
+try:  # DAQP is optional: OSQP is the fallback solver
+    import daqp as _daqp
+
+    HAVE_DAQP = True
+except ImportError:  # pragma: no cover - depends on the environment
+    _daqp = None
+    HAVE_DAQP = False
 
 _INF = 1e30
 
@@ -96,7 +104,10 @@ class MPCConfig:
     soft_lateral_m, soft_heading_rad
         Soft bounds ē_y [m], ē_ψ [rad].
     solver
-        ``"osqp"`` or ``"daqp"`` for the steps whose unconstrained optimum is infeasible.
+        ``"auto"`` (DAQP when the ``daqp`` package is importable, else OSQP), ``"osqp"`` or
+        ``"daqp"``: the solver for the steps whose unconstrained optimum is infeasible. DAQP
+        (a dense dual active-set solver) is exact and, on these 21-variable QPs, about 7×
+        faster than OSQP at eps 1e-5 (see ``docs/control.md``).
     try_unconstrained
         Try ``ΔU* = Kθ`` first (exact when no constraint is active).
     eps
@@ -104,6 +115,13 @@ class MPCConfig:
         limit in the first input; 1e-5 by 0.1 %).
     speed_bin
         Width of the speed bins [m/s] for which the constant matrices are built.
+    low_speed_v
+        Below this reference speed [m/s] the heading weight grows as ``(low_speed_v / v₀)²``
+        (0: never). Stopping or starting on a curve, the lateral error is barely steerable
+        (``ė_y = v e_ψ``) while the heading still is (``ė_ψ = v κ − ω_r + d``), and the
+        disturbance estimate lags the speed change: weighting the heading more there keeps it
+        from swinging (learned straight line: 0.93° → 0.77° after 2 s). Bins at or above it
+        (the benchmark's 0.4 m/s) are unchanged.
     """
 
     horizon: int = 25
@@ -112,23 +130,33 @@ class MPCConfig:
     actuator_tau: float = 0.0
     gentle: Weights = field(default_factory=Weights)
     aggressive: Weights = field(
-        default_factory=lambda: Weights(q_s=2e4, q_y=2e6, q_psi=2e3, r_dv=1e2, r_dk=3.0)
+        default_factory=lambda: Weights(q_s=2e4, q_y=1e6, q_psi=1e4, r_dv=1e2, r_dk=3.0)
     )
     slack_weight: float = 1.0e7
     soft_lateral_m: float = 0.05
     soft_heading_rad: float = math.radians(10.0)
-    solver: str = "osqp"
+    solver: str = "auto"
     try_unconstrained: bool = True
     eps: float = 1e-5
     speed_bin: float = 0.05
+    low_speed_v: float = 0.4
 
     def __post_init__(self) -> None:
         if not (1 <= self.control_horizon <= self.horizon):
             raise ConfigError("need 1 <= control_horizon <= horizon")
         if self.dt <= 0 or self.actuator_tau < 0:
             raise ConfigError("dt must be > 0 and actuator_tau >= 0")
-        if self.solver not in ("osqp", "daqp"):
-            raise ConfigError(f"solver must be 'osqp' or 'daqp', got {self.solver!r}")
+        if self.solver not in ("auto", "osqp", "daqp"):
+            raise ConfigError(f"solver must be 'auto', 'osqp' or 'daqp', got {self.solver!r}")
+        if self.solver == "daqp" and not HAVE_DAQP:
+            raise ConfigError("solver 'daqp' needs the daqp package (pip install daqp)")
+
+    @property
+    def resolved_solver(self) -> str:
+        """The solver actually used: ``"auto"`` resolved to ``"daqp"`` or ``"osqp"``."""
+        if self.solver == "auto":
+            return "daqp" if HAVE_DAQP else "osqp"
+        return self.solver
 
 
 NX, NU = 5, 2
@@ -225,6 +253,7 @@ class LagMPC:
             )
         self.N = config.horizon
         self.Nc = config.control_horizon
+        self.solver = config.resolved_solver
         # θ = [x0, u_prev, w1 (N), w2 (N), d̂, d̂']: the last two are folded into w2 by the
         # matrix E below (w2_k ← w2_k + d̂ + d̂' t_k), so the caller copies two slices and two
         # scalars per step instead of building d̂ + d̂' t − ω_r.
@@ -246,6 +275,16 @@ class LagMPC:
         self.n_fallback = 0
 
     # ------------------------------------------------------------------ building
+    def prebuild(self, keys: set[int] | list[int], which: tuple[str, ...]) -> None:
+        """Build the QPs of these speed bins and weight sets now (before the timed loop).
+
+        Each build (condensing, DARE, solver setup) takes about 3.5 ms: 20 of them inside the
+        loop of a 10 s learned path were half its wall time.
+        """
+        for key in sorted(keys):
+            for w in which:
+                self.qp(key, w)
+
     def speed_key(self, v_ref: float) -> int:
         """Speed bin index of reference speed ``v_ref`` (v₀ never below one bin)."""
         return max(1, round(abs(v_ref) / self.cfg.speed_bin))
@@ -255,7 +294,10 @@ class LagMPC:
         q = self._cache.get((key, which))
         if q is None:
             w = self.cfg.gentle if which == "gentle" else self.cfg.aggressive
-            q = self._build(key * self.cfg.speed_bin, w)
+            v0 = key * self.cfg.speed_bin
+            if v0 < self.cfg.low_speed_v:
+                w = replace(w, q_psi=w.q_psi * (self.cfg.low_speed_v / v0) ** 2)
+            q = self._build(v0, w)
             self._cache[(key, which)] = q
         return q
 
@@ -409,7 +451,7 @@ class LagMPC:
 
     def _setup_solver(self, q: _QP) -> None:
         nv = q.n_du + 1
-        if self.cfg.solver == "osqp":
+        if self.solver == "osqp":
             # Explicit dense upper-triangular pattern: scipy drops exact zeros, and the pattern
             # must never change (we never update P or A, but a rebuilt pattern would differ).
             iu = np.triu_indices(nv)
@@ -431,9 +473,7 @@ class LagMPC:
             )
             q.osqp = s
         else:
-            import daqp
-
-            m = daqp.Model()
+            m = _daqp.Model()  # type: ignore[union-attr]
             m.setup(
                 q.H,
                 np.zeros(nv),

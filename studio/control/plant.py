@@ -37,6 +37,14 @@ class Scenario:
         Localisation noise on every measured pose (1 σ).
     dist_bias, dist_amp, dist_freq_rad_s
         Heading-rate disturbance d(t) = bias + amp · sin(freq · t) [rad/s].
+    dist_full_speed_mps
+        Speed [m/s] from which the heading-rate disturbance and the yaw slip act in full; below
+        it they fade linearly to zero at rest. Both come from the wheels rolling (slip, a
+        misaligned wheel, a side slope): a stopped robot on six braked wheels does not turn,
+        and a steered robot (ω = v κ) could not resist a turn at rest anyway. Above this speed
+        d(t) is the seed's figure in rad/s, so a cruise at 0.36–0.4 m/s sees exactly the seed's
+        disturbance; below it d(t)/v_full acts as a curvature disturbance. 0: act in full at
+        any speed (the stopped robot then spins at up to 0.2 rad/s).
     """
 
     name: str
@@ -49,6 +57,7 @@ class Scenario:
     dist_bias: float = 0.0
     dist_amp: float = 0.0
     dist_freq_rad_s: float = math.pi
+    dist_full_speed_mps: float = 0.3
 
     def disturbance(self, t: np.ndarray | float) -> np.ndarray | float:
         """d(t) [rad/s]."""
@@ -152,6 +161,7 @@ class Plant:
         W, L = self._W, self._L
         sin, cos, tan, copysign = math.sin, math.cos, math.tan, math.copysign
         inv_tau = 1.0 / tau if tau > 0 else 0.0
+        inv_vf = 1.0 / sc.dist_full_speed_mps if sc.dist_full_speed_mps > 0 else 0.0
         d_mid = amp * sin(fr * (t + 0.5 * T))
         dists = (amp * sin(fr * t), d_mid, d_mid, amp * sin(fr * (t + T)))
         cs = (0.0, 0.5 * T, 0.5 * T, T)
@@ -168,7 +178,8 @@ class Plant:
             kap = copysign(2.0 * ta / (W * ta + L), di)
             kx = v * cos(pi_)
             ky = v * sin(pi_)
-            kp = v * kap + wn + dists[i]
+            fade = min(abs(v) * inv_vf, 1.0) if inv_vf else 1.0
+            kp = v * kap + (wn + dists[i]) * fade
             kv = (v_cmd - vi) * inv_tau
             kd = (delta_cmd - di) * inv_tau
             w = wts[i]

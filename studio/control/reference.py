@@ -163,6 +163,16 @@ def _geometry(
         kappa[-m:] = kappa[-m - 1]
         heading[:m] = heading[m] - kappa[m] * (s[m] - s[:m])
         heading[-m:] = heading[-m - 1] + kappa[-m - 1] * (s[-m:] - s[-m - 1])
+        # The positions there must follow the same circle: the odd-reflected smoothing
+        # straightened them, and a reference whose heading disagrees with its own geometry by
+        # a few degrees (5° at the start of the learned C) is a heading error the controller
+        # can only "fix" by leaving the path. Integrate the heading outwards from the interior.
+        xy = xy.copy()
+        hs = np.diff(s)
+        hm = 0.5 * (heading[1:] + heading[:-1])
+        step = np.column_stack([np.cos(hm), np.sin(hm)]) * hs[:, None]
+        xy[:m] = xy[m] - np.cumsum(step[:m][::-1], axis=0)[::-1]
+        xy[-m:] = xy[-m - 1] + np.cumsum(step[-m:], axis=0)
     kappa = gaussian_filter1d(kappa, curvature_smooth_m / ds, mode="nearest")
     return xy, heading, kappa
 
@@ -175,6 +185,7 @@ def make_reference(
     accel_max: float = 0.5,
     lat_accel_max: float = 1.0,
     curvature_max: float | None = None,
+    curvature_min: float | None = None,
     curvature_policy: str = "raise",
     max_smooth_m: float = 0.2,
     start_at_rest: bool = False,
@@ -199,7 +210,11 @@ def make_reference(
     lat_accel_max
         Lateral acceleration limit v²κ [m/s²].
     curvature_max
-        If given, the largest |κ| of the smoothed path [1/m] (the robot's tightest turn).
+        If given, the largest κ of the smoothed path [1/m] (the robot's tightest left turn).
+    curvature_min
+        The smallest (most negative) κ [1/m], the tightest right turn; default
+        ``−curvature_max``. The BIT-6NAZA's steering box is asymmetric (−25…32°), so a left
+        turn may be tighter than a right one.
     curvature_policy
         What a tighter stretch does: ``"raise"`` a :class:`ControlError` saying where, or
         ``"clip"`` the reference curvature there (the path geometry stays as it is, so the
@@ -232,23 +247,33 @@ def make_reference(
             f"curvature_policy must be raise, clip or smooth, not {curvature_policy!r}"
         )
     xy, heading, kappa = _geometry(raw_xy, s, ds, smooth_m, curvature_smooth_m)
+    k_lo = (
+        None
+        if curvature_max is None
+        else (-curvature_max if curvature_min is None else curvature_min)
+    )
+
+    def too_tight(kap: np.ndarray) -> np.ndarray:
+        return (kap > curvature_max) | (kap < k_lo)
+
     if curvature_max is not None and curvature_policy == "smooth":
         # A learned path's start-up hook or wiggle turns tighter than any robot can; smooth it
         # only as much as needed for the robot to follow it (a clean path is left alone).
         sm = smooth_m
-        while np.max(np.abs(kappa)) > curvature_max and sm < max_smooth_m:
+        while np.any(too_tight(kappa)) and sm < max_smooth_m:
             sm = min(sm * 1.5, max_smooth_m)
             xy, heading, kappa = _geometry(raw_xy, s, ds, sm, max(curvature_smooth_m, sm))
         curvature_policy = "clip"
     if curvature_max is not None and curvature_policy == "clip":
-        kappa = np.clip(kappa, -curvature_max, curvature_max)
+        kappa = np.clip(kappa, k_lo, curvature_max)
     elif curvature_max is not None:
-        bad = np.flatnonzero(np.abs(kappa) > curvature_max)
+        bad = np.flatnonzero(too_tight(kappa))
         if bad.size:
             i = int(bad[0])
+            need = curvature_max if kappa[i] > 0 else -k_lo  # type: ignore[operator]
             raise ControlError(
                 f"the path turns on a radius of {1 / abs(kappa[i]):.2f} m at s = {s[i]:.2f} m; "
-                f"the robot needs at least {1 / curvature_max:.2f} m"
+                f"the robot needs at least {1 / need:.2f} m"
             )
     v = speed_profile(
         kappa,

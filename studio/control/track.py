@@ -70,6 +70,10 @@ class TrackResult:
         Whether the run started off the path.
     limits
         The robot (for the limit checks).
+    extra
+        ``v0``, ``delta0`` (initial actuators), ``raw_violations`` (baselines), ``fallbacks``,
+        ``setup_s`` (building the QPs and filter gains before the loop [s], not in ``wall_s``),
+        ``warm_steps`` (steps the estimator ran as a time-varying filter).
     """
 
     t: np.ndarray
@@ -250,9 +254,10 @@ def track(
             speed=speed,
             duration_s=duration_s,
             stop_at_end=stop_at_end,
-            # 90 % of the tightest turn leaves steering for the feedback; a learned path
-            # tighter than that is followed as closely as the robot can (see the metrics).
-            curvature_max=0.9 * min(-rb.curvature_min, rb.curvature_max),
+            # 90 % of the tightest turn each way leaves steering for the feedback; a learned
+            # path tighter than that is followed as closely as the robot can (see the metrics).
+            curvature_max=0.9 * rb.curvature_max,
+            curvature_min=0.9 * rb.curvature_min,
             curvature_policy="smooth",
         )
     ref = reference
@@ -369,5 +374,8 @@ def track(
             "delta0": d_init,
             "raw_violations": float(getattr(ctrl, "raw_violations", 0)),
             "fallbacks": float(getattr(getattr(ctrl, "mpc", None), "n_fallback", 0)),
+            # QP builds before the loop (not in wall_s) and warm-start length of the filter
+            "setup_s": float(getattr(ctrl, "setup_s", 0.0)),
+            "warm_steps": float(getattr(est, "warm_steps", 0)),
         },
     )

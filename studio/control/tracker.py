@@ -27,6 +27,17 @@ class Schedule:
         Go back to gentle when both are below these for ``hold_s``.
     hold_s
         Dwell time before going back [s] (hysteresis in time too, so noise cannot toggle it).
+    boost_mps
+        Extra path speed asked for while recovering [m/s] (0: none). Steering authority
+        against a heading-rate disturbance is ``v κ_max − d``, and the lateral error closes at
+        ``v sin e_ψ``: both grow with speed, and the error model (linearised at the reference
+        speed) cannot see that, so the schedule asks for it. The reference is *re-timed*
+        (the robot is allowed to get ahead of the clock along the same path) instead of being
+        pulled back afterwards; the extra speed fades in and out at ``boost_accel`` and only
+        applies in full at reference speeds of 0.3 m/s and more, fading to none at 0.2 m/s
+        (never while starting or stopping).
+    boost_accel
+        Rate at which the extra speed is added and removed [m/s²].
     """
 
     on_lateral_m: float = 0.015
@@ -34,6 +45,8 @@ class Schedule:
     off_lateral_m: float = 0.004
     off_heading_rad: float = math.radians(1.0)
     hold_s: float = 0.5
+    boost_mps: float = 0.15
+    boost_accel: float = 1.0
 
 
 class MPCTracker:
@@ -78,6 +91,12 @@ class MPCTracker:
         pad = N + 1
         self._nvr = -np.concatenate([reference.speed, np.full(pad, reference.speed[-1])])
         self._nwr = -np.concatenate([reference.yaw_rate, np.full(pad, reference.yaw_rate[-1])])
+        self._nk = -np.concatenate([reference.curvature, np.full(pad, reference.curvature[-1])])
+        self._K = len(reference)
+        # Re-timing: the reference sample in use is k + lead (lead ≥ 0 grows while the
+        # recovery boost runs); vb is the extra path speed now [m/s].
+        self._lead = 0.0
+        self._vb = 0.0
         self._xr = reference.x.tolist()
         self._yr = reference.y.tolist()
         self._hr = reference.heading.tolist()
@@ -100,11 +119,26 @@ class MPCTracker:
         self.last_info = None
         self.last_errors = (0.0, 0.0, 0.0)
         self.d_hat = 0.0
-        # Build the QPs of the starting speed bin now, not in the first (timed) steps.
-        key0 = self.mpc.speed_key(float(reference.speed[0]))
-        for which in ("gentle", "aggressive") if schedule is not None else ("gentle",):
-            self.mpc.qp(key0, which)
-        self.est.gain(key0, key0 * mpc_config.speed_bin)
+        # Build the QPs and filter gains of every speed bin the run can visit now, not inside
+        # the (timed) loop: the reference's speeds, plus the recovery boost above them.
+        t0 = time.perf_counter()
+        mpc = self.mpc
+        keys = {mpc.speed_key(v) for v in np.unique(np.round(reference.speed, 3))}
+        which: tuple[str, ...] = ("gentle",)
+        if schedule is not None:
+            which = ("gentle", "aggressive")
+            vmax = 0.9 * robot.speed_max_mps * 1.5  # the gain estimate is clamped to ≤ 1.5
+            keys |= {
+                mpc.speed_key(min(v + schedule.boost_mps, vmax))
+                for v in np.unique(np.round(reference.speed, 3))
+                if v >= 0.2
+            }
+        mpc.prebuild(keys, which)
+        for key in keys:
+            self.est.gain(key, key * mpc_config.speed_bin)
+        key0 = mpc.speed_key(float(reference.speed[0]))
+        self.est.gain(key0, key0 * mpc_config.speed_bin)  # the first step's bin is current
+        self.setup_s = time.perf_counter() - t0
 
     def initial_command(self) -> tuple[float, float]:
         """(v, δ) the actuators are assumed to hold at the start: the reference's."""
@@ -128,8 +162,11 @@ class MPCTracker:
         """
         est = self.est
         T = self.cfg.dt
-        vr = self._vr_list[k] if k < len(self._vr_list) else self._vr_list[-1]
-        key = self.mpc.speed_key(vr)
+        # the reference sample in use (re-timed by the recovery boost, see Schedule)
+        kr = min(k + int(self._lead + 0.5), self._K - 1)
+        vr = self._vr_list[kr]
+        vb = self._boost(vr) if self.schedule is not None else 0.0
+        key = self.mpc.speed_key(vr + vb)
         v0 = key * self.cfg.speed_bin
         if not est.started:
             est.reset(z)
@@ -140,10 +177,9 @@ class MPCTracker:
         g = est.g
         residual = (est.phi - self._phi_prev) / T - g * self._va_mid * self._ka_mid
         self._phi_prev = est.phi
-        kk = min(k, len(self._xr) - 1)
-        hr = self._hr[kk]
+        hr = self._hr[kr]
         c, s = math.cos(hr), math.sin(hr)
-        dx, dy = est.x - self._xr[kk], est.y - self._yr[kk]
+        dx, dy = est.x - self._xr[kr], est.y - self._yr[kr]
         e_s = c * dx + s * dy
         e_y = -s * dx + c * dy
         e_p = (est.phi - hr + math.pi) % (2 * math.pi) - math.pi
@@ -164,8 +200,14 @@ class MPCTracker:
         th[NX + 1] = self.k_prev
         N = self.N
         o = NX + NU
-        th[o : o + N] = self._nvr[k : k + N]
-        th[o + N : o + 2 * N] = self._nwr[k : k + N]
+        if vb > 0.0 and vr > 0.05:
+            # the path driven faster: w1 = −(v_r + v_b), w2 = −(v_r + v_b) κ_r
+            th[o : o + N] = self._nvr[kr : kr + N] - vb
+            th[o + N : o + 2 * N] = self._nk[kr : kr + N] * (vr + vb)
+            self._lead += vb / vr
+        else:
+            th[o : o + N] = self._nvr[kr : kr + N]
+            th[o + N : o + 2 * N] = self._nwr[kr : kr + N]
         th[o + 2 * N] = d_hat
         th[o + 2 * N + 1] = dd_hat
         du, info = self.mpc.solve(th, g, key, self.which)
@@ -186,6 +228,19 @@ class MPCTracker:
         self.va, self.ka = va_new, ka_new
         delta = r.steer_from_curvature(kap)
         return v, min(max(delta, r.steer_min_rad), r.steer_max_rad)
+
+    def _boost(self, vr: float) -> float:
+        """The recovery boost [m/s] for this step, rate-limited towards its target."""
+        sc = self.schedule
+        assert sc is not None
+        # full above 0.3 m/s, none below 0.2 m/s, linear between (no jump while decelerating)
+        fade = min(max((vr - 0.2) / 0.1, 0.0), 1.0)
+        target = sc.boost_mps * fade if self.which == "aggressive" else 0.0
+        # never ask for more than 90 % of the top speed (effective units)
+        target = min(target, max(0.9 * self.est.g * self.robot.speed_max_mps - vr, 0.0))
+        step = sc.boost_accel * self.cfg.dt
+        self._vb = min(max(target, self._vb - step), self._vb + step)
+        return self._vb
 
     def _update_schedule(self, t: float, e_y: float, e_p: float) -> None:
         sc = self.schedule

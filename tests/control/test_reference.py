@@ -51,3 +51,25 @@ def test_start_hook_is_smoothed_until_the_robot_can_follow_it() -> None:
     path = np.vstack([hook, line])
     r = make_reference(path, curvature_max=1.0, curvature_policy="smooth")
     assert np.max(np.abs(r.curvature)) <= 1.0 + 1e-9
+
+
+def test_heading_agrees_with_the_geometry_at_curved_ends() -> None:
+    # a path that starts and ends on an arc of radius 1.1 m: the heading continued along the
+    # osculating circle must be the tangent of the positions there too (it was off by 5°)
+    a = np.linspace(0.0, 1.5, 400)
+    arc = 1.1 * np.column_stack([np.sin(a), 1 - np.cos(a)])
+    from studio.control.metrics import lateral_to_path
+
+    r = make_reference(arc, smooth_m=0.1, curvature_smooth_m=0.1)
+    _, tangent, _ = lateral_to_path(np.column_stack([r.x, r.y]), r.path_xy, r.path_s, r.s)
+    assert np.max(np.abs(np.degrees(tangent - r.heading))) < 0.1
+    assert abs(r.curvature[0] - 1 / 1.1) < 0.05 and abs(r.curvature[-1] - 1 / 1.1) < 0.05
+
+
+def test_asymmetric_curvature_limits() -> None:
+    # 1/1.3 m left is allowed with a left limit of 1.0 1/m, refused as a right turn
+    left = c_shape_path(radius=1.3)
+    make_reference(left, curvature_max=1.0, curvature_min=-0.5)
+    with pytest.raises(ControlError, match="radius"):
+        make_reference(c_shape_path(radius=1.3, direction="right"), curvature_max=1.0,
+                       curvature_min=-0.5)  # fmt: skip

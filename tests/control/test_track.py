@@ -55,9 +55,16 @@ def test_field_targets_on_c_shape() -> None:
     assert s["constraint_violations"] == 0
 
 
-@pytest.mark.parametrize("scenario", ["seed", "field"])
-def test_offset_start_recovers(scenario: str) -> None:
-    s = _run(scenario=scenario, compensator="dob", offset_start=True, duration_s=5.0).summary()
+@pytest.mark.parametrize(
+    ("scenario", "direction"), [("seed", "left"), ("field", "left"), ("field", "right")]
+)
+def test_offset_start_recovers(scenario: str, direction: str) -> None:
+    # the right C turns against the disturbance with the steering near its −25° limit: the
+    # recovery boost (Schedule.boost_mps) is what brings it under 2.5 s
+    s = track(
+        c_shape_path(direction=direction), stop_at_end=False, scenario=scenario,
+        compensator="dob", offset_start=True, duration_s=5.0,
+    ).summary()  # fmt: skip
     assert s["recovery_s"] <= 2.5
     assert s["overshoot_m"] <= 0.005
     assert s["constraint_violations"] == 0
@@ -154,7 +161,100 @@ def test_untrained_gru_is_the_observer() -> None:
     assert np.array_equal(a, b)
 
 
-@pytest.mark.parametrize("controller", ["lqr", "pure_pursuit"])
+@pytest.mark.parametrize("controller", ["lqr", "pure_pursuit", "rebuilt_mpc"])
 def test_baselines_run(controller: str) -> None:
     s = _run(scenario="seed", controller=controller, duration_s=2.0).summary()
     assert s["max_lateral_m"] < 0.05
+
+
+def _path_ending_on_arc(radius: float = 1.1, wobble_m: float = 0.002) -> np.ndarray:
+    """A learned-path-like curve: straight, a quarter arc, straight, and a quarter arc it ends
+    on (radius ``radius``), with a 2 mm lateral wobble (not the benchmark C)."""
+    ds = 0.01
+    pts = [np.zeros((1, 2))]
+    h = 0.0
+    for kind, size in (("line", 1.0), ("arc", math.pi / 2), ("line", 0.6), ("arc", math.pi / 2)):
+        p0 = pts[-1][-1]
+        if kind == "line":
+            s = np.arange(ds, size + 1e-9, ds)
+            pts.append(p0 + np.column_stack([s * math.cos(h), s * math.sin(h)]))
+        else:
+            a = np.arange(ds / radius, size + 1e-9, ds / radius)
+            c = p0 + radius * np.array([-math.sin(h), math.cos(h)])
+            pts.append(c + radius * np.column_stack([np.sin(h + a), -np.cos(h + a)]))
+            h += size
+    p = np.vstack(pts)
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(p, axis=0).T))])
+    t = np.gradient(p, axis=0)
+    n = np.column_stack([-t[:, 1], t[:, 0]]) / np.hypot(*t.T)[:, None]
+    return p + wobble_m * np.sin(2 * math.pi * s / 0.7)[:, None] * n
+
+
+@pytest.mark.parametrize("seed", [0, 5])
+def test_stopping_on_an_arc_meets_the_field_targets(seed: int) -> None:
+    # the robot decelerates to a stop on a curve of radius ~1.1 m, as a learned path does
+    r = track(_path_ending_on_arc(), scenario="field", compensator="dob", seed=seed)
+    assert abs(r.ref_curvature[-1]) > 0.7 and r.ref_speed[-1] == 0.0
+    s = r.summary()
+    assert s["max_lateral_m"] <= 0.01
+    assert s["max_heading_deg"] <= 1.0
+    assert s["max_heading_deg_all"] <= 1.5
+    assert s["constraint_violations"] == 0
+
+
+@pytest.mark.parametrize(("direction", "seed"), [("left", 2), ("right", 1), ("right", 7)])
+def test_warm_estimator_meets_the_whole_run_heading_target(direction: str, seed: int) -> None:
+    # the seeds whose cold start (ĝ = 1, d̂ = 0 with the constant gain) gave 1.55–1.65°
+    s = track(
+        c_shape_path(direction=direction), scenario="field", compensator="dob", seed=seed,
+        duration_s=4.0, stop_at_end=False,
+    ).summary()  # fmt: skip
+    assert s["max_heading_deg_all"] <= 1.5
+    assert s["max_lateral_m"] <= 0.01
+
+
+def test_warm_start_hands_over_to_the_constant_gain() -> None:
+    from studio.control import get_scenario
+    from studio.control.estimator import PoseEstimator
+    from studio.control.track import _estimator_for
+
+    est = PoseEstimator(_estimator_for(get_scenario("field"), 0.4), 0.01)
+    K = est.gain(8, 0.4)
+    est.reset((0.0, 0.0, 0.0))
+    assert est.warming
+    rng = np.random.default_rng(0)
+    x = 0.0
+    for _ in range(600):  # 6 s on a straight line at 0.36 m/s, commanded 0.4 (g = 0.9)
+        est.predict(0.4, 0.0)
+        x += 0.0036
+        est.update((x + rng.normal(0, 0.005), rng.normal(0, 0.005), 0.0), K)
+    assert not est.warming and 0 < est.warm_steps < 300  # 1.8 s here
+    assert abs(est.g - 0.9) < 0.02
+
+
+def test_a_stopped_robot_does_not_turn() -> None:
+    from studio.control.plant import Plant, get_scenario
+
+    rb = load_bit6naza()
+    plant = Plant(rb, get_scenario("field"), n_steps=100, seed=0, dt=0.01)
+    plant.reset((0.0, 0.0, 0.3), 0.0, 0.2)
+    for k in range(100):
+        plant.step(k, k * 0.01, 0.0, 0.2)
+    assert plant.state[2] == pytest.approx(0.3, abs=1e-12)
+
+
+def test_default_solver_is_daqp_when_importable() -> None:
+    from studio.control.mpc import HAVE_DAQP
+
+    assert MPCConfig().resolved_solver == ("daqp" if HAVE_DAQP else "osqp")
+    assert MPCConfig(solver="osqp").resolved_solver == "osqp"
+
+
+def test_daqp_and_osqp_give_the_same_run() -> None:
+    pytest.importorskip("daqp")
+    kw = dict(scenario="field", compensator="dob", duration_s=4.0, offset_start=True)
+    a = _run(mpc_config=MPCConfig(actuator_tau=0.08, solver="osqp"), **kw)
+    b = _run(mpc_config=MPCConfig(actuator_tau=0.08, solver="daqp"), **kw)
+    assert np.count_nonzero(a.status == "qp") > 50
+    # OSQP at eps 1e-5 against the exact active-set solution: the runs agree to 0.1 mm
+    assert np.max(np.abs(a.pose[:, :2] - b.pose[:, :2])) < 1e-4

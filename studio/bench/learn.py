@@ -261,9 +261,14 @@ def _bench_skill(demos: list[np.ndarray], timer: Callable[..., float]) -> list[B
     mean_demo = np.mean(demos, axis=0)
     err = float(np.max(np.abs(r.path - mean_demo)))  # type: ignore[attr-defined]
     band = float(np.max(r.std()))  # type: ignore[attr-defined]
+    spread = float(np.max(np.std(demos, axis=0)))
+    end = float(np.linalg.norm(r.path[-1] - goal))  # type: ignore[attr-defined]
     what = "DMP+GMR skill: 5 demos, K=6, fit + rollout with band"
     target = "< 10 ms (straightforward: 41 ms)"
-    note = f"max |path - mean demo| {err * 1e3:.1f} mm, max band std {band * 1e3:.0f} mm"
+    note = (
+        f"max |path - mean demo| {err * 1e3:.1f} mm, max band std {band * 1e3:.0f} mm "
+        f"(demos' max std {spread * 1e3:.0f} mm), |end - goal| {end:.0e} m"
+    )
     try:
         _straightforward_dmp_gmr(demos)
     except Exception as exc:

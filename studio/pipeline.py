@@ -400,9 +400,24 @@ class Pipeline:
                 "scenario": self.run_params.scenario,
                 "compensator": self.run_params.compensator,
                 **run.summary(),
+                # The controller tracks a reference smoothed to the robot's turning limits; how far
+                # the robot strays from the learned path itself is the number an operator sees.
+                "max_from_learned_path_m": _max_distance_to_path(run.pose[:, :2], plan.path),
             },
             "seconds": {s: self.seconds[s] for s in STAGES if s in self.seconds},
         }
+
+
+def _max_distance_to_path(xy: np.ndarray, path: np.ndarray) -> float:
+    """Largest distance (m) from the points ``xy (K, 2)`` to the polyline ``path (M, 2)``.
+
+    Each point's foot is searched near its own travelled arc length, so the far side of a
+    C-shape is never taken for the nearest.
+    """
+    dense, s = control.resample_path(path, 0.002)
+    travelled = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(xy, axis=0), axis=1))]
+    lateral, _, _ = control.lateral_to_path(xy, dense, s, travelled)
+    return float(np.abs(lateral).max())
 
 
 def _freeze(value: Any) -> Any:
@@ -576,6 +591,8 @@ def format_run(report: dict[str, Any]) -> str:
             f"lateral RMS {run['rms_lateral_m'] * 100:.2f} cm, max "
             f"{run['max_lateral_m'] * 100:.2f} cm; heading max {run['max_heading_deg']:.2f} deg; "
             f"step {run['step_us_median']:.0f} us, {run['realtime_factor']:.0f}x real time",
+            f"                  robot at most {run['max_from_learned_path_m'] * 100:.2f} cm from "
+            "the learned path (the reference is smoothed to the robot's turning limits)",
             "   stage seconds  "
             + ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in take["seconds"].items()),
         ]

@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from studio.cli import build_parser, main
 
 
@@ -80,5 +82,28 @@ def test_studio_run_on_the_default_session(tmp_path) -> None:
         assert "error" not in take, (name, take.get("error"))
         assert len(take["demonstrations"]) == 5, name
         assert take["floor"]["method"] == "fit" and take["floor"]["ok"], name
-        assert take["run"]["max_lateral_m"] < 0.02, name
+        assert take["run"]["max_lateral_m"] < 0.01, name
+        assert take["run"]["max_heading_deg"] < 1.0, name
+        # the reference is smoothed to the robot's turning limits, but stays near the learned path
+        assert take["run"]["max_from_learned_path_m"] < 0.03, name
         assert take["run"]["constraint_violations"] == 0, name
+
+
+TRACK_KEYS = {
+    "rms_lateral_m", "max_lateral_m", "rms_heading_deg", "max_heading_deg",
+    "max_heading_deg_all", "step_us_median", "step_us_p99", "solve_us_median",
+    "realtime_factor", "infeasible_steps", "constraint_violations", "duration_s",
+}  # fmt: skip
+
+
+def test_track_a_csv_path_prints_the_documented_keys(tmp_path) -> None:
+    f = tmp_path / "line.csv"
+    xs = np.linspace(0.0, 3.0, 61)
+    f.write_text("x,y\n" + "".join(f"{x:.3f},{0.2 * x:.3f}\n" for x in xs))
+    out = _studio("track", "--path", str(f), "--scenario", "seed", "--offset-start", "--json")
+    assert out.returncode == 0, out.stderr
+    summary = json.loads(out.stdout)
+    assert set(summary) == TRACK_KEYS | {"recovery_s", "overshoot_m"}
+    assert summary["constraint_violations"] == 0
+    assert summary["recovery_s"] < 2.5
+    assert summary["overshoot_m"] < 0.005

@@ -58,7 +58,8 @@ def test_components_sorted_and_reproducible() -> None:
 
 
 def test_agrees_with_scikit_learn_at_the_optimum() -> None:
-    sk = pytest.importorskip("sklearn.mixture", reason="scikit-learn not importable")
+    import sklearn.mixture as sk  # in the test extra: the reference we agree with
+
     rng = np.random.default_rng(0)
     s = np.linspace(0, 1, 200)
     X = np.concatenate(

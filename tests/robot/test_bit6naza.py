@@ -83,7 +83,8 @@ def test_description_loader_errors(tmp_path) -> None:
 
 
 def test_glb_mesh_has_body_and_six_named_wheels() -> None:
-    trimesh = pytest.importorskip("trimesh")
+    import trimesh  # a product dependency: the studio loads this GLB
+
     from studio.robot.bit6naza import DEFAULT_DESCRIPTION, WHEEL_NAMES
 
     scene = trimesh.load(DEFAULT_DESCRIPTION.with_suffix(".glb"))

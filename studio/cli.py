@@ -9,15 +9,43 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from studio.errors import StudioError
 
 EXIT_USER_ERROR = 2
 EXIT_INTERNAL_ERROR = 3
+
+
+def _json_safe(obj: Any) -> Any:
+    """JSON has no NaN or infinity: write them as ``null`` so any parser reads the output."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_json_safe(v) for v in obj]
+    return obj
+
+
+def _print_json(obj: Any) -> None:
+    print(json.dumps(_json_safe(obj), indent=2, allow_nan=False))
+
+
+def _natural(text: str) -> int:
+    """argparse type: an integer >= 0 (seeds, counts)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {value}")
+    return value
 
 
 def _cmd_inspect(args: argparse.Namespace) -> int:
@@ -30,7 +58,7 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
         tilt_deg=args.tilt,
     )
     if args.json:
-        print(json.dumps(summary, indent=2))
+        _print_json(summary)
     else:
         print(pipeline.format_inspect(summary))
     return 0
@@ -47,7 +75,7 @@ def _cmd_track(args: argparse.Namespace) -> int:
         seed=args.seed,
     )
     if args.json:
-        print(json.dumps(summary, indent=2))
+        _print_json(summary)
     else:
         print(pipeline.format_track(summary))
     return 0
@@ -64,7 +92,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         seed=args.seed,
     )
     if args.json:
-        print(json.dumps(report, indent=2))
+        _print_json(report)
     else:
         print(pipeline.format_run(report))
     return 0
@@ -75,7 +103,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
     rows = runner.run(sections=args.only, quick=args.quick)
     if args.json:
-        print(json.dumps([r.as_dict() for r in rows], indent=2))
+        _print_json([r.as_dict() for r in rows])
     else:
         print(runner.format_table(rows))
     return 0
@@ -101,7 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", default="nominal", help="nominal | seed | field")
     p.add_argument("--compensator", default="dob", help="none | dob | rbf | gru")
     p.add_argument("--offset-start", action="store_true", help="start 10 cm / 0.1 rad off")
-    p.add_argument("--seed", type=int, default=0, help="seed of the scenario's noise")
+    p.add_argument("--seed", type=_natural, default=0, help="seed of the scenario's noise")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_track)
 
@@ -111,8 +139,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("session", nargs="?", help="session folder (default: the embedded default)")
     p.add_argument("--scenario", default="field", help="nominal | seed | field")
     p.add_argument("--compensator", default="dob", help="none | dob | rbf | gru")
-    p.add_argument("--components", type=int, default=6, help="GMM components of the skill")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--components", type=_natural, default=6, help="GMM components of the skill")
+    p.add_argument("--seed", type=_natural, default=0, help="seed of the scenario's noise")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_run)
 

@@ -192,9 +192,15 @@ class Pipeline:
             if name not in owners:
                 raise ConfigError(f"unknown pipeline parameter {name!r}; known: {sorted(owners)}")
             grouped.setdefault(owners[name], {})[name] = _freeze(value)
-        for attr, values in grouped.items():
-            setattr(self, attr, dataclasses.replace(records[attr], **values))
-        _validate(self)
+        try:
+            updated = {attr: dataclasses.replace(records[attr], **v) for attr, v in grouped.items()}
+        except TypeError as exc:  # a dataclass refusing the value itself
+            raise ConfigError(f"bad pipeline parameter: {exc}") from None
+        # Validate the new records as a whole before keeping any of them: a refused update
+        # leaves the pipeline exactly as it was.
+        _validate({**records, **updated})
+        for attr, rec in updated.items():
+            setattr(self, attr, rec)
 
     # -- the cache ------------------------------------------------------------------------------
 
@@ -431,23 +437,71 @@ def _freeze(value: Any) -> Any:
     return value
 
 
-def _validate(pipe: Pipeline) -> None:
-    sp = pipe.skill_params
-    if not (isinstance(sp.n_components, int) and 1 <= sp.n_components <= 50):
-        raise ConfigError(f"n_components must be an integer from 1 to 50, got {sp.n_components}")
-    if sp.stiffness is not None and not (math.isfinite(sp.stiffness) and sp.stiffness > 0):
-        raise ConfigError(f"stiffness must be a positive number, got {sp.stiffness}")
-    if sp.damping is not None and not (math.isfinite(sp.damping) and sp.damping > 0):
-        raise ConfigError(f"damping must be a positive number, got {sp.damping}")
-    pp = pipe.plan_params
-    if not (math.isfinite(pp.speed_m_s) and 0.05 <= pp.speed_m_s <= 0.6):
-        raise ConfigError(f"speed_m_s must be between 0.05 and 0.6 m/s, got {pp.speed_m_s}")
-    _check_choice("scenario", pipe.run_params.scenario, control.SCENARIOS)
-    _check_choice("compensator", pipe.run_params.compensator, control.COMPENSATORS)
+def _real(name: str, value: Any, lo: float, hi: float, *, optional: bool = False) -> None:
+    """Refuse anything but a finite real number in ``[lo, hi]`` (``None`` if ``optional``)."""
+    if value is None and optional:
+        return
+    ok = isinstance(value, int | float) and not isinstance(value, bool)
+    if not ok or not (math.isfinite(value) and lo <= value <= hi):
+        raise ConfigError(f"{name} must be a number from {lo:g} to {hi:g}, got {value!r}")
 
 
-def _check_choice(name: str, value: str, options: Iterable[str]) -> None:
-    if value not in options:
+def _integer(name: str, value: Any, lo: int, hi: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+        raise ConfigError(f"{name} must be an integer from {lo} to {hi}, got {value!r}")
+
+
+def _point(name: str, value: Any) -> None:
+    """``None`` or two finite coordinates within 1 km (metres, workspace frame)."""
+    if value is None:
+        return
+    if not isinstance(value, tuple) or len(value) != 2:
+        raise ConfigError(f"{name} must be two numbers (x, y) in metres, got {value!r}")
+    for v in value:
+        _real(name, v, -1000.0, 1000.0)
+
+
+def _validate(records: dict[str, Any]) -> None:
+    """Check every parameter record; :class:`ConfigError` naming the first bad field."""
+    rp: RecordingParams = records["recording_params"]
+    if rp.body is not None and not isinstance(rp.body, str):
+        raise ConfigError(f"body must be a body id string, got {rp.body!r}")
+    fp: FloorParams = records["floor_params"]
+    _real("sensor_height_m", fp.sensor_height_m, 0.05, 5.0, optional=True)
+    _real("tilt_deg", fp.tilt_deg, -80.0, 80.0, optional=True)
+    _check_choice("floor mode", fp.mode, ("auto", "fit", "given"))
+    dp: DemoParams = records["demo_params"]
+    if dp.boundaries is not None:
+        for pair in dp.boundaries:
+            if not (isinstance(pair, tuple) and len(pair) == 2):
+                raise ConfigError(f"boundaries must be (start_s, end_s) pairs, got {pair!r}")
+            _real("boundaries start_s", pair[0], 0.0, 1e6)
+            _real("boundaries end_s", pair[1], 0.0, 1e6)
+            if pair[1] <= pair[0]:
+                raise ConfigError(f"boundaries: end_s must follow start_s, got {pair!r}")
+    if dp.workspace is not None:
+        skeleton.WorkspaceTransform.from_dict(dict(dp.workspace))
+    sp: SkillParams = records["skill_params"]
+    _integer("n_components", sp.n_components, 1, 50)
+    _real("stiffness", sp.stiffness, 1e-3, 1e5, optional=True)
+    _real("damping", sp.damping, 1e-3, 1e4, optional=True)
+    _real("reg", sp.reg, 0.0, 1.0)
+    _integer("skill seed", sp.seed, 0, 2**32 - 1)
+    _check_choice("scaling", sp.scaling, ("invariant", "seed", "none"))
+    pp: PlanParams = records["plan_params"]
+    _point("start_xy", pp.start_xy)
+    _point("goal_xy", pp.goal_xy)
+    _real("speed_m_s", pp.speed_m_s, 0.05, 0.6)
+    rn: RunParams = records["run_params"]
+    _check_choice("scenario", rn.scenario, control.SCENARIOS)
+    _check_choice("compensator", rn.compensator, control.COMPENSATORS)
+    if not isinstance(rn.offset_start, bool):
+        raise ConfigError(f"offset_start must be true or false, got {rn.offset_start!r}")
+    _integer("seed", rn.seed, 0, 2**32 - 1)
+
+
+def _check_choice(name: str, value: Any, options: Iterable[str]) -> None:
+    if not isinstance(value, str) or value not in options:
         raise ConfigError(f"unknown {name} {value!r}; expected one of {', '.join(options)}")
 
 

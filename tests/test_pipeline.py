@@ -89,3 +89,27 @@ def test_unknown_parameter_is_refused() -> None:
     pipe = Pipeline.for_file(DEFAULT_SESSION / "straight_line.skeleton")
     with pytest.raises(ConfigError, match="unknown pipeline parameter"):
         pipe.update(stifness=3.0)
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        {"goal_xy": (float("nan"), 0.0)},
+        {"goal_xy": (1.0,)},
+        {"stiffness": "stiff"},
+        {"seed": -1},
+        {"offset_start": "yes"},
+        {"reg": -1.0},
+        {"boundaries": [(3.0, 1.0)]},
+        {"workspace": {"scale": -1.0}},
+        {"sensor_height_m": 40.0},
+    ],
+)
+def test_refused_update_leaves_the_pipeline_unchanged(change) -> None:
+    pipe = Pipeline.for_file(DEFAULT_SESSION / "straight_line.skeleton")
+    before = (pipe.skill_params, pipe.plan_params, pipe.run_params, pipe.demo_params)
+    with pytest.raises(ConfigError):
+        pipe.update(n_components=4, **change)  # a good change together with a bad one
+    assert (pipe.skill_params, pipe.plan_params, pipe.run_params, pipe.demo_params) == before
+    pipe.update(n_components=4)  # and the pipeline still takes good changes
+    assert pipe.skill_params.n_components == 4

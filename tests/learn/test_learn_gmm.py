@@ -38,11 +38,24 @@ def test_single_component_is_the_sample_gaussian() -> None:
     assert m.log_likelihood(X) == pytest.approx(expected, abs=1e-9)
 
 
+@pytest.mark.parametrize("data", ["blobs", "c_shape"])
 @pytest.mark.parametrize("init", ["kmeans", "random"])
-def test_log_likelihood_never_decreases(init: str) -> None:
-    X, _, _ = _two_blobs(500, seed=7)
-    X = np.column_stack([X, np.sin(X[:, 0])])
-    m = fit_gmm(X, 5, init=init, tol=1e-10, max_iter=300, seed=2)  # type: ignore[arg-type]
+def test_log_likelihood_never_decreases(init: str, data: str) -> None:
+    """EM's guarantee holds for the plain likelihood with ``reg = 0``.
+
+    (A positive ``reg`` adds a variance the likelihood does not know about, so the plain
+    log-likelihood may dip by ~1e-7 per iteration on trajectory data; that is expected.)
+    """
+    if data == "blobs":
+        X, _, _ = _two_blobs(500, seed=7)
+        X = np.column_stack([X, np.sin(X[:, 0])])
+    else:
+        from studio.bench.learn import c_shape_demos
+
+        demos = c_shape_demos()
+        t = np.linspace(0.0, 1.0, demos[0].shape[0])
+        X = np.vstack([np.column_stack([t, d]) for d in demos])
+    m = fit_gmm(X, 5, init=init, reg=0.0, tol=1e-10, max_iter=300, seed=2)  # type: ignore[arg-type]
     h = m.log_likelihood_history
     assert h.shape == (m.n_iter + 1,)
     assert np.all(np.diff(h) >= -1e-10)

@@ -56,6 +56,7 @@ class RecordingParams:
     path: str
     format: str | None = None
     body: str | None = None  #: the demonstrator's body id; None: largest motion (NTU rule)
+    bvh_unit: str = "auto"  #: BVH files only: "m", "cm", "mm", "inch" or "auto"
 
 
 @dataclass(frozen=True)
@@ -218,7 +219,12 @@ class Pipeline:
     def _key(self, name: str) -> Hashable:
         """The cache key of a stage: its own parameters and those of everything upstream."""
         chain: dict[str, tuple[Hashable, ...]] = {
-            "read": (self.recording_params.path, self.recording_params.format),
+            "read": (
+                self.recording_params.path,
+                self.recording_params.format,
+                self.recording_params.bvh_unit,
+                _file_stamp(self.recording_params.path),
+            ),
             "clean": (self.recording_params.body,),
             "floor": (self.floor_params,),
             "track": (),
@@ -236,7 +242,9 @@ class Pipeline:
     def recording(self) -> skeleton.Recording:
         p = self.recording_params
         return self._stage(
-            "read", self._key("read"), lambda: skeleton.read_recording(p.path, format=p.format)
+            "read",
+            self._key("read"),
+            lambda: skeleton.read_recording(p.path, format=p.format, bvh_unit=p.bvh_unit),
         )
 
     def cleaned(self) -> tuple[skeleton.Skeleton, skeleton.CleaningReport]:
@@ -437,6 +445,15 @@ def _freeze(value: Any) -> Any:
     return value
 
 
+def _file_stamp(path: str) -> tuple[int, int] | None:
+    """``(size, mtime_ns)`` of a file, so that a file changed on disk is read again."""
+    try:
+        st = Path(path).stat()
+    except OSError:
+        return None  # the read itself reports the missing file
+    return (st.st_size, st.st_mtime_ns)
+
+
 def _real(name: str, value: Any, lo: float, hi: float, *, optional: bool = False) -> None:
     """Refuse anything but a finite real number in ``[lo, hi]`` (``None`` if ``optional``)."""
     if value is None and optional:
@@ -466,6 +483,7 @@ def _validate(records: dict[str, Any]) -> None:
     rp: RecordingParams = records["recording_params"]
     if rp.body is not None and not isinstance(rp.body, str):
         raise ConfigError(f"body must be a body id string, got {rp.body!r}")
+    _check_choice("bvh_unit", rp.bvh_unit, ("auto", "m", "cm", "mm", "inch"))
     fp: FloorParams = records["floor_params"]
     _real("sensor_height_m", fp.sensor_height_m, 0.05, 5.0, optional=True)
     _real("tilt_deg", fp.tilt_deg, -80.0, 80.0, optional=True)

@@ -113,3 +113,18 @@ def test_refused_update_leaves_the_pipeline_unchanged(change) -> None:
     assert (pipe.skill_params, pipe.plan_params, pipe.run_params, pipe.demo_params) == before
     pipe.update(n_components=4)  # and the pipeline still takes good changes
     assert pipe.skill_params.n_components == 4
+
+
+def test_a_recording_changed_on_disk_is_read_again(tmp_path) -> None:
+    import os
+    import shutil
+
+    f = tmp_path / "take.skeleton"
+    shutil.copy(DEFAULT_SESSION / "straight_line.skeleton", f)
+    pipe = Pipeline.for_file(f)
+    pipe.recording()
+    pipe.recording()
+    assert pipe.computed["read"] == 1
+    os.utime(f, ns=(f.stat().st_atime_ns, f.stat().st_mtime_ns + 10**9))
+    pipe.recording()
+    assert pipe.computed["read"] == 2

@@ -74,6 +74,8 @@ def _cmd_track(args: argparse.Namespace) -> int:
         offset_start=args.offset_start,
         seed=args.seed,
     )
+    for warning in pipeline.track_warnings(Path(args.path), summary):
+        print(f"studio track: warning: {warning}", file=sys.stderr)
     if args.json:
         _print_json(summary)
     else:

@@ -413,25 +413,12 @@ class Pipeline:
             "run": {
                 "scenario": self.run_params.scenario,
                 "compensator": self.run_params.compensator,
+                # max_from_path_m: how far the robot strayed from the learned path itself (the
+                # lateral figures are against the reference smoothed to its turning limits).
                 **run.summary(),
-                # The controller tracks a reference smoothed to the robot's turning limits; how far
-                # the robot strays from the learned path itself is the number an operator sees.
-                "max_from_learned_path_m": _max_distance_to_path(run.pose[:, :2], plan.path),
             },
             "seconds": {s: self.seconds[s] for s in STAGES if s in self.seconds},
         }
-
-
-def _max_distance_to_path(xy: np.ndarray, path: np.ndarray) -> float:
-    """Largest distance (m) from the points ``xy (K, 2)`` to the polyline ``path (M, 2)``.
-
-    Each point's foot is searched near its own travelled arc length, so the far side of a
-    C-shape is never taken for the nearest.
-    """
-    dense, s = control.resample_path(path, 0.002)
-    travelled = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(xy, axis=0), axis=1))]
-    lateral, _, _ = control.lateral_to_path(xy, dense, s, travelled)
-    return float(np.abs(lateral).max())
 
 
 def _freeze(value: Any) -> Any:
@@ -567,6 +554,22 @@ def track_file(
     return result.summary()
 
 
+#: Above this departure of the reference from a given path, ``studio track`` warns (m).
+DEPARTURE_WARNING_M = 0.01
+
+
+def track_warnings(path: Path, summary: dict[str, Any]) -> list[str]:
+    """One-line warnings about a tracked path the robot could not drive as given."""
+    departure = summary["reference_departure_m"]
+    if departure <= DEPARTURE_WARNING_M:
+        return []
+    return [
+        f"{path}: the path turns tighter than the robot can; its reference departs from it by "
+        f"up to {departure * 100:.1f} cm, and the robot stayed within "
+        f"{summary['max_from_path_m'] * 100:.1f} cm of it"
+    ]
+
+
 def format_track(summary: dict[str, Any]) -> str:
     lines = [
         f"lateral error   RMS {summary['rms_lateral_m'] * 100:.3f} cm, "
@@ -581,10 +584,21 @@ def format_track(summary: dict[str, Any]) -> str:
         f"{summary['constraint_violations']} constraint violations, "
         f"{summary['duration_s']:.2f} s simulated",
     ]
+    lines.append(
+        f"path            the robot stayed within {summary['max_from_path_m'] * 100:.2f} cm of "
+        f"the path given; its reference departs from it by up to "
+        f"{summary['reference_departure_m'] * 100:.2f} cm (turning limits)"
+    )
     if "recovery_s" in summary:
+        recovery = summary["recovery_s"]
         lines.append(
-            f"offset start    recovered under 1 cm in {summary['recovery_s']:.2f} s, "
-            f"overshoot {summary['overshoot_m'] * 100:.3f} cm"
+            "offset start    "
+            + (
+                f"recovered under 1 cm in {recovery:.2f} s"
+                if recovery is not None
+                else "never stayed under 1 cm"
+            )
+            + f", overshoot {summary['overshoot_m'] * 100:.3f} cm"
         )
     return "\n".join(lines)
 
@@ -663,7 +677,7 @@ def format_run(report: dict[str, Any]) -> str:
             f"lateral RMS {run['rms_lateral_m'] * 100:.2f} cm, max "
             f"{run['max_lateral_m'] * 100:.2f} cm; heading max {run['max_heading_deg']:.2f} deg; "
             f"step {run['step_us_median']:.0f} us, {run['realtime_factor']:.0f}x real time",
-            f"                  robot at most {run['max_from_learned_path_m'] * 100:.2f} cm from "
+            f"                  robot at most {run['max_from_path_m'] * 100:.2f} cm from "
             "the learned path (the reference is smoothed to the robot's turning limits)",
             "   stage seconds  "
             + ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in take["seconds"].items()),

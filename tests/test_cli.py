@@ -85,7 +85,7 @@ def test_studio_run_on_the_default_session(tmp_path) -> None:
         assert take["run"]["max_lateral_m"] < 0.01, name
         assert take["run"]["max_heading_deg"] < 1.0, name
         # the reference is smoothed to the robot's turning limits, but stays near the learned path
-        assert take["run"]["max_from_learned_path_m"] < 0.03, name
+        assert take["run"]["max_from_path_m"] < 0.015, name
         assert take["run"]["constraint_violations"] == 0, name
 
 
@@ -93,6 +93,7 @@ TRACK_KEYS = {
     "rms_lateral_m", "max_lateral_m", "rms_heading_deg", "max_heading_deg",
     "max_heading_deg_all", "step_us_median", "step_us_p99", "solve_us_median",
     "realtime_factor", "infeasible_steps", "constraint_violations", "duration_s",
+    "max_from_path_m", "reference_departure_m",
 }  # fmt: skip
 
 
@@ -107,3 +108,15 @@ def test_track_a_csv_path_prints_the_documented_keys(tmp_path) -> None:
     assert summary["constraint_violations"] == 0
     assert summary["recovery_s"] < 2.5
     assert summary["overshoot_m"] < 0.005
+    assert "warning" not in out.stderr  # a straight line is drivable as given
+
+
+def test_track_warns_when_the_path_is_tighter_than_the_robot_can_turn(tmp_path) -> None:
+    f = tmp_path / "corner.csv"
+    f.write_text("0,0\n1,0\n1,1\n")
+    out = _studio("track", "--path", str(f), "--json")
+    assert out.returncode == 0, out.stderr
+    summary = json.loads(out.stdout)
+    assert summary["reference_departure_m"] > 0.01
+    warning = out.stderr.strip().splitlines()
+    assert len(warning) == 1 and "warning" in warning[0] and "corner.csv" in warning[0]

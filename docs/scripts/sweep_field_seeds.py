@@ -36,7 +36,11 @@ def _worst(
         "lat": max(m["max_lateral_m"] for m in on) * 100,
         "head": max(m["max_heading_deg"] for m in on),
         "head_all": max(m["max_heading_deg_all"] for m in on),
-        "rec": max((m["recovery_s"] for m in off), default=float("nan")),
+        # None: never stayed under 1 cm (counts as the worst case)
+        "rec": max(
+            (float("inf") if m["recovery_s"] is None else m["recovery_s"] for m in off),
+            default=float("nan"),
+        ),
         "over": max((m["overshoot_m"] for m in off), default=float("nan")) * 100,
         "viol": sum(m["constraint_violations"] for m in on + off),
         "rt": float(np.median([m["realtime_factor"] for m in on])),

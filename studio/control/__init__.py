@@ -11,11 +11,10 @@ See ``docs/control.md`` for the formulation and the measured figures.
 """
 
 from studio.control.compensator import COMPENSATORS, Compensator, CompObs, make_compensator
-from studio.control.metrics import lateral_to_path
 from studio.control.mpc import LagMPC, MPCConfig, Weights
 from studio.control.pathio import load_path_csv
 from studio.control.plant import SCENARIOS, Plant, Scenario, get_scenario
-from studio.control.reference import Reference, c_shape_path, make_reference, resample_path
+from studio.control.reference import Reference, c_shape_path, make_reference
 from studio.control.track import TrackResult, track
 from studio.control.tracker import MPCTracker, Schedule
 
@@ -35,10 +34,8 @@ __all__ = [
     "Weights",
     "c_shape_path",
     "get_scenario",
-    "lateral_to_path",
     "load_path_csv",
     "make_compensator",
     "make_reference",
-    "resample_path",
     "track",
 ]

@@ -96,6 +96,8 @@ class MPCConfig:
         T [s].
     actuator_tau
         Time constant of the first-order actuator lag the model assumes [s] (0: none).
+        ``None`` (the default): not set; :func:`~studio.control.track.track` then takes the
+        scenario's (a measured step response), and a bare :class:`LagMPC` assumes none.
     gentle, aggressive
         Weights on the path and during recovery; the controller switches with hysteresis
         (see :class:`MPCTracker`). Set both the same to disable scheduling.
@@ -127,7 +129,7 @@ class MPCConfig:
     horizon: int = 25
     control_horizon: int = 10
     dt: float = 0.01
-    actuator_tau: float = 0.0
+    actuator_tau: float | None = None
     gentle: Weights = field(default_factory=Weights)
     aggressive: Weights = field(
         default_factory=lambda: Weights(q_s=2e4, q_y=1e6, q_psi=1e4, r_dv=1e2, r_dk=3.0)
@@ -144,12 +146,17 @@ class MPCConfig:
     def __post_init__(self) -> None:
         if not (1 <= self.control_horizon <= self.horizon):
             raise ConfigError("need 1 <= control_horizon <= horizon")
-        if self.dt <= 0 or self.actuator_tau < 0:
+        if self.dt <= 0 or (self.actuator_tau is not None and self.actuator_tau < 0):
             raise ConfigError("dt must be > 0 and actuator_tau >= 0")
         if self.solver not in ("auto", "osqp", "daqp"):
             raise ConfigError(f"solver must be 'auto', 'osqp' or 'daqp', got {self.solver!r}")
         if self.solver == "daqp" and not HAVE_DAQP:
             raise ConfigError("solver 'daqp' needs the daqp package (pip install daqp)")
+
+    @property
+    def tau(self) -> float:
+        """The lag the model uses [s]: ``actuator_tau``, 0 when not set."""
+        return 0.0 if self.actuator_tau is None else float(self.actuator_tau)
 
     @property
     def resolved_solver(self) -> str:
@@ -304,7 +311,7 @@ class LagMPC:
     def _build(self, v0: float, w: Weights) -> _QP:
         N, Nc = self.N, self.Nc
         nU = NU * Nc
-        Ad, Bd, Ed = discretise(v0, self.cfg.actuator_tau, self.cfg.dt)
+        Ad, Bd, Ed = discretise(v0, self.cfg.tau, self.cfg.dt)
         # x_k = Φ_k x0 + Σ_j A^{k-1-j}(B u_j + E w_j); θ-columns: x0, u_prev, w1[0:N], w2[0:N]
         nth = self.n_theta_raw
         Gx = np.zeros((N * NX, nU))

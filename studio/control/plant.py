@@ -127,6 +127,9 @@ class Plant:
         self.n_pos = rng.standard_normal((n_steps, 2)) * scenario.pos_sigma_m
         self.n_head = rng.standard_normal(n_steps) * scenario.heading_sigma_rad
         self.state = [0.0, 0.0, 0.0, 0.0, 0.0]
+        #: The heading-rate disturbance the last :meth:`step` applied at its start [rad/s]:
+        #: d(t) times the low-speed fade at the actual speed (the white yaw slip excluded).
+        self.d_applied = 0.0
         self._L = robot.wheelbase_m
         self._W = robot.track_m
 
@@ -180,6 +183,8 @@ class Plant:
             ky = v * sin(pi_)
             fade = min(abs(v) * inv_vf, 1.0) if inv_vf else 1.0
             kp = v * kap + (wn + dists[i]) * fade
+            if i == 0:
+                self.d_applied = (sc.dist_bias + dists[0]) * fade
             kv = (v_cmd - vi) * inv_tau
             kd = (delta_cmd - di) * inv_tau
             w = wts[i]

@@ -5,6 +5,8 @@ a wobbling curvature reference makes the steering chatter. So the path is resamp
 length, smoothed with a Gaussian kernel of width ``smooth_m`` (positions) and ``curvature_smooth_m``
 (curvature), and only then differentiated. The ends are padded by *odd* reflection
 (``2 p₀ − p_k``), which keeps a straight end straight (an even reflection would bend it).
+A stretch tighter than the robot can turn is bent locally by the least offset that fits
+(:func:`_bend_to_limits`), not by smoothing the whole path wider.
 """
 
 from __future__ import annotations
@@ -13,6 +15,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import osqp
+import scipy.sparse as sp
+from scipy.interpolate import CubicSpline
 from scipy.ndimage import gaussian_filter1d
 
 from studio.errors import ControlError
@@ -109,7 +114,7 @@ def resample_path(path_xy: np.ndarray, ds: float) -> tuple[np.ndarray, np.ndarra
     cum = np.concatenate([[0.0], np.cumsum(seg)])
     total = float(cum[-1])
     if total < 2 * ds:
-        raise ControlError(f"the path is too short ({total:.3f} m)")
+        raise ControlError(f"the path is too short ({total:.3f} m; at least {2 * ds:g} m needed)")
     s = np.arange(0.0, total, ds)
     if total - s[-1] > 1e-9:
         s = np.append(s, total)
@@ -177,6 +182,153 @@ def _geometry(
     return xy, heading, kappa
 
 
+def _heading_curvature(
+    xy: np.ndarray, s: np.ndarray, ds: float, curvature_smooth_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Heading (M,) and curvature (M,) of an already smooth, equally spaced path."""
+    d = np.gradient(xy, s, axis=0)
+    heading = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+    kappa = gaussian_filter1d(np.gradient(heading, s), curvature_smooth_m / ds, mode="nearest")
+    return heading, kappa
+
+
+def _offset_qp(
+    s: np.ndarray,
+    kappa: np.ndarray,
+    lo: float,
+    hi: float,
+    fixed_start: bool,
+    fixed_end: bool,
+    *,
+    knot_m: float,
+    rate_m: float,
+    end_weight: float,
+    end_m: float,
+) -> np.ndarray | None:
+    """The least lateral offset e(s) (on knots every ~``knot_m``) that brings κ into [lo, hi].
+
+    Linearised curvature of the offset curve ``p + e n``: ``κ + e″ + κ² e``. Minimises
+    ``Σ w e² + Σ (rate_m³ e‴)²`` (the second term keeps the new curvature's rate gentle; w
+    grows by ``end_weight`` within ~``end_m`` of a free path end, where the robot starts and
+    stops), subject to ``lo ≤ κ + e″ + κ² e ≤ hi`` at every interior knot, and ``e = e′ = 0``
+    at a window edge inside the path (``fixed_start`` / ``fixed_end``). Returns e at ``s`` (a
+    cubic spline through the knots: C² inside, C¹ onto the untouched path), or None when OSQP
+    does not solve it.
+    """
+    length = float(s[-1] - s[0])
+    n = max(math.ceil(length / knot_m), 6)
+    sc = np.linspace(float(s[0]), float(s[-1]), n + 1)
+    h = sc[1] - sc[0]
+    kc = np.interp(sc, s, kappa)
+    m = n + 1
+    one = np.ones(m)
+    d2 = sp.diags([one[: m - 2], -2 * one[: m - 2], one[: m - 2]], [0, 1, 2], shape=(m - 2, m))
+    d3 = sp.diags(
+        [-one[: m - 3], 3 * one[: m - 3], -3 * one[: m - 3], one[: m - 3]],
+        [0, 1, 2, 3],
+        shape=(m - 3, m),
+    )
+    # rows scaled by h²: e_{i-1} − 2 e_i + e_{i+1} + h² κ_i² e_i ∈ h² [lo − κ_i, hi − κ_i]
+    rows = [d2 + sp.diags(h**2 * kc[1:-1] ** 2, 1, shape=(m - 2, m))]
+    lo_b = [h**2 * (lo - kc[1:-1])]
+    hi_b = [h**2 * (hi - kc[1:-1])]
+    pinned = ([0, 1] if fixed_start else []) + ([m - 2, m - 1] if fixed_end else [])
+    if pinned:
+        rows.append(sp.csr_matrix((np.ones(len(pinned)), (range(len(pinned)), pinned)),
+                                  shape=(len(pinned), m)))  # fmt: skip
+        lo_b.append(np.zeros(len(pinned)))
+        hi_b.append(np.zeros(len(pinned)))
+    w = np.ones(m)
+    if not fixed_start:
+        w += end_weight * np.exp(-(sc - sc[0]) / end_m)
+    if not fixed_end:
+        w += end_weight * np.exp(-(sc[-1] - sc) / end_m)
+    p_mat = sp.diags(w) + (d3.T @ d3) * (rate_m / h) ** 6
+    solver = osqp.OSQP()
+    solver.setup(
+        P=sp.triu(p_mat, format="csc"), q=np.zeros(m), A=sp.vstack(rows, format="csc"),
+        l=np.concatenate(lo_b), u=np.concatenate(hi_b), verbose=False, eps_abs=1e-9,
+        eps_rel=1e-9, max_iter=20000, polishing=True,
+    )  # fmt: skip
+    res = solver.solve(raise_error=False)
+    if res.info.status not in ("solved", "solved inaccurate") or not np.all(np.isfinite(res.x)):
+        return None
+    bc = (
+        (1, 0.0) if fixed_start else "not-a-knot",
+        (1, 0.0) if fixed_end else "not-a-knot",
+    )
+    return np.asarray(CubicSpline(sc, res.x, bc_type=bc)(s))
+
+
+def _windows(bad: np.ndarray, reach: int) -> list[tuple[int, int]]:
+    """Index ranges [a, b) covering the True runs of ``bad`` dilated by ``reach``, merged."""
+    out: list[tuple[int, int]] = []
+    for i in np.flatnonzero(bad):
+        a, b = max(int(i) - reach, 0), min(int(i) + reach + 1, bad.shape[0])
+        if out and a <= out[-1][1]:
+            out[-1] = (out[-1][0], max(out[-1][1], b))
+        else:
+            out.append((a, b))
+    return out
+
+
+def _bend_to_limits(
+    xy: np.ndarray,
+    s: np.ndarray,
+    heading: np.ndarray,
+    kappa: np.ndarray,
+    ds: float,
+    lo: float,
+    hi: float,
+    curvature_smooth_m: float,
+    *,
+    max_offset_m: float,
+    reach_m: float = 0.4,
+    iterations: int = 8,
+    margin: float = 0.99,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """Bend a smoothed path *locally*, as little as possible, until its curvature fits.
+
+    Around each too-tight stretch (plus ``reach_m`` either side, widened twice if that leaves
+    too little room) the path is offset along its normal by the least e(s) of
+    :func:`_offset_qp`, with the limits tightened by ``margin``; the offset curve is
+    resampled, its heading and curvature recomputed and checked again (the curvature model is
+    linear in e, so a few rounds converge). Away from the windows the path is left as it was.
+
+    Returns
+    -------
+    (xy, s, heading, kappa) or None
+        None when it does not converge (a corner or U-turn far tighter than the robot, where
+        the linear model is far off) or an offset would exceed ``max_offset_m``.
+    """
+    for _ in range(iterations):
+        bad = (kappa > hi) | (kappa < lo)
+        if not np.any(bad):
+            return xy, s, heading, kappa
+        e = np.zeros(s.shape[0])
+        for a, b in _windows(bad, math.ceil(reach_m / ds)):
+            for grow in (0, 1, 3):
+                r = math.ceil(reach_m * grow / ds)
+                a2, b2 = max(a - r, 0), min(b + r, s.shape[0])
+                part = _offset_qp(
+                    s[a2:b2], kappa[a2:b2], lo * margin, hi * margin, a2 > 0,
+                    b2 < s.shape[0], knot_m=0.01, rate_m=0.03, end_weight=10.0, end_m=0.05,
+                )  # fmt: skip
+                if part is not None:
+                    e[a2:b2] = part
+                    break
+            else:
+                return None
+        if float(np.max(np.abs(e))) > max_offset_m or float(np.max(np.abs(e * kappa))) > 0.5:
+            return None
+        normal = np.column_stack([-np.sin(heading), np.cos(heading)])
+        xy, s = resample_path(xy + e[:, None] * normal, ds)
+        heading, kappa = _heading_curvature(xy, s, ds, curvature_smooth_m)
+    excess = float(np.max(np.maximum(kappa - hi, lo - kappa)))
+    # a remainder of a few per cent is clipped by the caller; more means it did not converge
+    return (xy, s, heading, kappa) if excess <= 0.05 * max(hi, -lo) else None
+
+
 def make_reference(
     path_xy: np.ndarray,
     *,
@@ -219,10 +371,15 @@ def make_reference(
         What a tighter stretch does: ``"raise"`` a :class:`ControlError` saying where, or
         ``"clip"`` the reference curvature there (the path geometry stays as it is, so the
         metrics show the corner being cut; a learned path's wiggle should not stop a run), or
-        ``"smooth"``: widen the smoothing (×1.5 at a time, up to ``max_smooth_m``) until the
-        curvature fits, then clip what is left.
+        ``"smooth"``: bend only the too-tight stretches (and up to 0.4–1.6 m around them), by
+        the least lateral offset that brings the curvature within the limits (a small QP,
+        linearised and repeated until it fits; the rest of the path is left as it is). Where
+        that cannot work (a corner or U-turn far tighter than the robot, an offset beyond
+        ``max_smooth_m``), the whole path's smoothing is widened (×1.5 at a time, up to
+        ``max_smooth_m``) instead. Whatever is left is clipped.
     max_smooth_m
-        Upper bound of the smoothing width for ``"smooth"`` [m].
+        For ``"smooth"``: the largest local offset [m], and the upper bound of the widened
+        smoothing width [m].
     start_at_rest, stop_at_end
         Start from / stop at speed 0 (else start / end at cruise speed).
     duration_s
@@ -256,13 +413,25 @@ def make_reference(
     def too_tight(kap: np.ndarray) -> np.ndarray:
         return (kap > curvature_max) | (kap < k_lo)
 
+    if curvature_max is not None and curvature_policy == "smooth" and np.any(too_tight(kappa)):
+        # A learned path's start-up hook or wiggle turns tighter than any robot can. Bend only
+        # the stretches that are too tight, by the least offset that makes them drivable (a
+        # clean path is left alone; before, the whole path was smoothed wider, which moved a
+        # learned C up to 2.1 cm inwards where it needed no change).
+        bent = _bend_to_limits(
+            xy, s, heading, kappa, ds, float(k_lo), float(curvature_max),  # type: ignore[arg-type]
+            curvature_smooth_m, max_offset_m=max_smooth_m,
+        )  # fmt: skip
+        if bent is not None:
+            xy, s, heading, kappa = bent
+        else:
+            # Far tighter than the robot (a corner, a U-turn): widen the smoothing of the whole
+            # path (×1.5 at a time, up to max_smooth_m) until it fits; the rest is clipped.
+            sm = smooth_m
+            while np.any(too_tight(kappa)) and sm < max_smooth_m:
+                sm = min(sm * 1.5, max_smooth_m)
+                xy, heading, kappa = _geometry(raw_xy, s, ds, sm, max(curvature_smooth_m, sm))
     if curvature_max is not None and curvature_policy == "smooth":
-        # A learned path's start-up hook or wiggle turns tighter than any robot can; smooth it
-        # only as much as needed for the robot to follow it (a clean path is left alone).
-        sm = smooth_m
-        while np.any(too_tight(kappa)) and sm < max_smooth_m:
-            sm = min(sm * 1.5, max_smooth_m)
-            xy, heading, kappa = _geometry(raw_xy, s, ds, sm, max(curvature_smooth_m, sm))
         curvature_policy = "clip"
     if curvature_max is not None and curvature_policy == "clip":
         kappa = np.clip(kappa, k_lo, curvature_max)

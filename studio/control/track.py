@@ -14,7 +14,7 @@ from studio.control.estimator import EstimatorConfig
 from studio.control.metrics import lateral_to_path, overshoot, recovery_time, sign_changes, wrap
 from studio.control.mpc import MPCConfig
 from studio.control.plant import Plant, Scenario, get_scenario
-from studio.control.reference import Reference, make_reference
+from studio.control.reference import Reference, make_reference, resample_path
 from studio.control.tracker import MPCTracker, Schedule
 from studio.errors import ConfigError, ControlError
 from studio.robot.bit6naza import Bit6NazaParams, load_bit6naza
@@ -58,7 +58,9 @@ class TrackResult:
     scheduled
         Shape (K,), bool: aggressive weights in use.
     d_true, d_hat
-        Shape (K,): the scenario's disturbance and the compensator's estimate [rad/s].
+        Shape (K,): the heading-rate disturbance the plant applied at each step's start (the
+        scenario's d(t) with its low-speed fade, without the white yaw slip) and the
+        compensator's estimate [rad/s].
     estimate
         Shape (K, 6): the estimator's x̂, ŷ [m], φ̂ [rad], ĝ, d̂ [rad/s], d̂' [rad/s²] after the
         step's measurement update.
@@ -73,7 +75,12 @@ class TrackResult:
     extra
         ``v0``, ``delta0`` (initial actuators), ``raw_violations`` (baselines), ``fallbacks``,
         ``setup_s`` (building the QPs and filter gains before the loop [s], not in ``wall_s``),
-        ``warm_steps`` (steps the estimator ran as a time-varying filter).
+        ``warm_steps`` (steps the estimator ran as a time-varying filter),
+        ``reference_departure_m`` (largest distance of the reference geometry from the input
+        path [m]).
+    from_path
+        Shape (K,): distance of the true position to the *input* path (unsmoothed, as given)
+        [m]; empty when unknown.
     """
 
     t: np.ndarray
@@ -102,6 +109,7 @@ class TrackResult:
     offset_start: bool
     limits: Bit6NazaParams
     extra: dict[str, float] = field(default_factory=dict)
+    from_path: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def duration_s(self) -> float:
@@ -120,12 +128,19 @@ class TrackResult:
         bad |= np.abs(d - d0) > r.dsteer_max_rad + _TOL
         return int(np.count_nonzero(bad))
 
-    def summary(self) -> dict[str, float]:
+    def summary(self) -> dict[str, float | int | None]:
         """The headline metrics (the keys are a contract with the CLI and API).
 
-        Lateral metrics cover the whole run; heading metrics skip the first 2 s
-        (``max_heading_deg_all`` does not). With an offset start, also ``recovery_s`` (time
-        after which |lateral| stays under 1 cm) and ``overshoot_m``.
+        Lateral metrics cover the whole run and are measured against the reference geometry
+        (the path smoothed to what the robot can drive); heading metrics skip the first 2 s
+        (``max_heading_deg_all`` does not). ``max_from_path_m`` is the largest distance of the
+        true position to the *input* path and ``reference_departure_m`` the largest distance of
+        the reference geometry from it: both near 0 unless the path is tighter than the robot
+        can turn. With an offset start, also ``recovery_s`` (time after which |lateral| stays
+        under 1 cm; ``None`` if it never does) and ``overshoot_m``.
+
+        Every value is JSON-safe: a finite number, or ``None`` where there is none (never inf
+        or NaN).
         """
         after = self.t >= self.t[0] + SETTLE_S
         if not np.any(after):
@@ -147,11 +162,13 @@ class TrackResult:
             "infeasible_steps": int(np.count_nonzero(self.status == "fallback")),
             "constraint_violations": self.violations(),
             "duration_s": self.duration_s,
+            "max_from_path_m": float(np.max(self.from_path)) if self.from_path.size else None,
+            "reference_departure_m": self.extra.get("reference_departure_m"),
         }
         if self.offset_start:
             out["recovery_s"] = recovery_time(self.t, self.lateral, tol=0.01)
             out["overshoot_m"] = overshoot(self.lateral)
-        return out
+        return {k: _json_safe(v) for k, v in out.items()}
 
     def diagnostics(self) -> dict[str, float]:
         """Figures beyond the summary: QP share, scheduling, chatter."""
@@ -170,7 +187,14 @@ class TrackResult:
         }
 
 
-def _estimator_for(sc: Scenario, v: float) -> EstimatorConfig:
+def _json_safe(v: float | int | None) -> float | int | None:
+    """``v``, or ``None`` when it is not a finite number (inf, NaN)."""
+    if v is None or isinstance(v, int):
+        return v
+    return float(v) if math.isfinite(v) else None
+
+
+def _estimator_for(sc: Scenario) -> EstimatorConfig:
     """The filter's noise model from the sensor and slip figures (a datasheet, not cheating)."""
     noisy = sc.pos_sigma_m > 0 or sc.heading_sigma_rad > 0
     return EstimatorConfig(
@@ -184,9 +208,13 @@ def _estimator_for(sc: Scenario, v: float) -> EstimatorConfig:
 
 
 def _mpc_for(sc: Scenario, base: MPCConfig | None) -> MPCConfig:
+    """The MPC configuration: ``base``, with the scenario's actuator lag unless it sets one.
+
+    The lag is a measured property of the actuators (a step response), so the model has it;
+    a caller's ``MPCConfig(actuator_tau=...)`` (0 included) overrides it.
+    """
     cfg = base or MPCConfig()
-    # The lag is a measured property of the actuators (step response), so the model has it.
-    return replace(cfg, actuator_tau=sc.actuator_tau) if base is None else cfg
+    return replace(cfg, actuator_tau=sc.actuator_tau) if cfg.actuator_tau is None else cfg
 
 
 def track(
@@ -227,6 +255,7 @@ def track(
         Cruise speed [m/s].
     robot, mpc_config, estimator_config, schedule
         Override the defaults (robot description, MPC, filter noise model, weight scheduling).
+        An ``mpc_config`` without ``actuator_tau`` gets the scenario's lag.
     stop_at_end
         Decelerate to a stop at the path's end (else carry on straight).
     reference
@@ -273,7 +302,7 @@ def track(
         train_for(comp, path_xy, scenario=sc, seed=seed, speed=speed, robot=rb, reference=ref)
     comp.reset()
     mcfg = _mpc_for(sc, mpc_config)
-    ecfg = estimator_config or _estimator_for(sc, speed)
+    ecfg = estimator_config or _estimator_for(sc)
     ctrl: MPCTracker
     if controller == "mpc":
         ctrl = MPCTracker(
@@ -302,6 +331,8 @@ def track(
     append = rows.append
     codes = {"unconstrained": 0, "qp": 1, "fallback": 2}
     est = ctrl.est
+    d_list: list[float] = []
+    d_append = d_list.append
     t_list = ref.t.tolist()
     perf = time.perf_counter
     # A real-time loop does not let the garbage collector pause it mid-step: the loop
@@ -325,6 +356,7 @@ def track(
                 )
             )  # fmt: skip
             plant.step(k, t_list[k], v, d)
+            d_append(plant.d_applied)
             if not math.isfinite(plant.state[0]):
                 raise ControlError(f"the simulation diverged at t = {t_list[k]:.2f} s")
         wall = perf() - wall0
@@ -343,6 +375,12 @@ def track(
     t_arr = ref.t
 
     lat, th, _ = lateral_to_path(pose[:, :2], ref.path_xy, ref.path_s, ref.s)
+    # Against the path as the user gave it (the reference may be bent to the turning limits).
+    in_xy, in_s = resample_path(path_xy, float(np.median(np.diff(ref.path_s))))
+    from_path = np.abs(lateral_to_path(pose[:, :2], in_xy, in_s, ref.s)[0])
+    departure = float(
+        np.max(np.abs(lateral_to_path(ref.path_xy, in_xy, in_s, ref.path_s, window_m=0.5)[0]))
+    )
     return TrackResult(
         t=t_arr.copy(),
         pose=pose,
@@ -361,7 +399,7 @@ def track(
         solve_s=solve_s,
         status=status,
         scheduled=sched,
-        d_true=np.asarray(sc.disturbance(t_arr), dtype=float) * np.ones(K),
+        d_true=np.asarray(d_list, dtype=float),
         d_hat=d_hat,
         estimate=est_log,
         wall_s=wall,
@@ -377,5 +415,7 @@ def track(
             # QP builds before the loop (not in wall_s) and warm-start length of the filter
             "setup_s": float(getattr(ctrl, "setup_s", 0.0)),
             "warm_steps": float(getattr(est, "warm_steps", 0)),
+            "reference_departure_m": departure,
         },
+        from_path=from_path,
     )

@@ -101,7 +101,7 @@ class MPCTracker:
         self._yr = reference.y.tolist()
         self._hr = reference.heading.tolist()
         self._vr_list = reference.speed.tolist()
-        tau = mpc_config.actuator_tau
+        tau = mpc_config.tau
         self._a = math.exp(-T / tau) if tau > 0 else 0.0
         self.dk_max = self.mpc.dk_max
         self.k_min, self.k_max = self.mpc.k_min, self.mpc.k_max

@@ -73,3 +73,54 @@ def test_asymmetric_curvature_limits() -> None:
     with pytest.raises(ControlError, match="radius"):
         make_reference(c_shape_path(radius=1.3, direction="right"), curvature_max=1.0,
                        curvature_min=-0.5)  # fmt: skip
+
+
+def _hooked_arc() -> np.ndarray:
+    """A left arc of R = 1.5 m (κ 0.67) after a tight start-up hook (R 0.1 m, 25°)."""
+    a = np.linspace(0.0, np.radians(25), 30)
+    hook = 0.1 * np.column_stack([np.sin(a), 1 - np.cos(a)])
+    h0, p0 = a[-1], hook[-1]
+    b = np.linspace(0.0, 2.5 / 1.5, 800)[1:]
+    c = p0 + 1.5 * np.array([-np.sin(h0), np.cos(h0)])
+    arc = c + 1.5 * np.column_stack([np.sin(h0 + b), -np.cos(h0 + b)])
+    return np.vstack([hook, arc])
+
+
+def test_smoothing_is_local_to_the_too_tight_stretch() -> None:
+    # before: the whole path was smoothed wider until the hook fitted, and the arc 1 m further
+    # on shrank by σ²/2R (several mm); now only the hook's neighbourhood moves
+    from studio.control.metrics import lateral_to_path
+    from studio.control.reference import resample_path
+
+    path = _hooked_arc()
+    r = make_reference(path, curvature_max=1.0, curvature_policy="smooth")
+    assert np.max(r.curvature) <= 1.0 + 1e-9
+    raw, s = resample_path(path, 0.002)
+    dep = np.abs(lateral_to_path(r.path_xy, raw, s, r.path_s, window_m=0.5)[0])
+    far = r.path_s > 1.0
+    assert np.max(dep[far]) < 2e-4
+    assert np.max(dep) < 0.01
+
+
+def test_a_slightly_too_tight_bend_moves_the_path_by_millimetres() -> None:
+    # a 0.4 m stretch at κ 1.5 inside a gentle curve, against a limit of 1.4: a few mm of
+    # offset fix it (smoothing the whole path wider moved it by ~2 cm)
+    from studio.control.metrics import lateral_to_path
+    from studio.control.reference import resample_path
+
+    s = np.arange(0.0, 3.0, 0.002)
+    kappa = 0.8 + 0.7 * np.exp(-(((s - 1.5) / 0.2) ** 4))
+    heading = np.concatenate([[0.0], np.cumsum(kappa[:-1] * 0.002)])
+    path = np.column_stack([np.cumsum(np.cos(heading)), np.cumsum(np.sin(heading))]) * 0.002
+    r = make_reference(path, curvature_max=1.4, curvature_policy="smooth")
+    assert np.max(r.curvature) <= 1.4 + 1e-9
+    raw, rs = resample_path(path, 0.002)
+    dep = np.abs(lateral_to_path(r.path_xy, raw, rs, r.path_s, window_m=0.5)[0])
+    assert np.max(dep) < 0.005
+    # the curvature command stays gentle: well inside the 0.152 1/m per 4 mm step the MPC has
+    assert np.max(np.abs(np.diff(r.curvature))) < 0.05
+
+
+def test_too_short_path_names_the_minimum() -> None:
+    with pytest.raises(ControlError, match=r"at least 0\.004 m"):
+        make_reference(np.array([[0.0, 0.0], [0.003, 0.0]]))

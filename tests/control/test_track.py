@@ -17,6 +17,7 @@ SUMMARY_KEYS = {
     "rms_lateral_m", "max_lateral_m", "rms_heading_deg", "max_heading_deg",
     "max_heading_deg_all", "step_us_median", "step_us_p99", "solve_us_median",
     "realtime_factor", "infeasible_steps", "constraint_violations", "duration_s",
+    "max_from_path_m", "reference_departure_m",
 }  # fmt: skip
 
 
@@ -218,7 +219,7 @@ def test_warm_start_hands_over_to_the_constant_gain() -> None:
     from studio.control.estimator import PoseEstimator
     from studio.control.track import _estimator_for
 
-    est = PoseEstimator(_estimator_for(get_scenario("field"), 0.4), 0.01)
+    est = PoseEstimator(_estimator_for(get_scenario("field")), 0.01)
     K = est.gain(8, 0.4)
     est.reset((0.0, 0.0, 0.0))
     assert est.warming
@@ -253,8 +254,57 @@ def test_default_solver_is_daqp_when_importable() -> None:
 def test_daqp_and_osqp_give_the_same_run() -> None:
     pytest.importorskip("daqp")
     kw = dict(scenario="field", compensator="dob", duration_s=4.0, offset_start=True)
-    a = _run(mpc_config=MPCConfig(actuator_tau=0.08, solver="osqp"), **kw)
-    b = _run(mpc_config=MPCConfig(actuator_tau=0.08, solver="daqp"), **kw)
+    a = _run(mpc_config=MPCConfig(solver="osqp"), **kw)  # the scenario's lag applies
+    b = _run(mpc_config=MPCConfig(solver="daqp"), **kw)
     assert np.count_nonzero(a.status == "qp") > 50
     # OSQP at eps 1e-5 against the exact active-set solution: the runs agree to 0.1 mm
     assert np.max(np.abs(a.pose[:, :2] - b.pose[:, :2])) < 1e-4
+
+
+def test_summary_measures_the_input_path_too() -> None:
+    # a 90° corner is tighter than the robot can turn: the reference departs from the input
+    # path and the robot with it; both show in the summary (lateral stays against the reference)
+    corner = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+    s = track(corner, scenario="nominal", compensator="none", duration_s=4.0).summary()
+    assert s["reference_departure_m"] > 0.03
+    assert s["max_from_path_m"] > 0.1
+    line = np.column_stack([np.linspace(0, 2, 21), np.zeros(21)])
+    s = track(line, scenario="nominal", compensator="none").summary()
+    assert s["reference_departure_m"] < 1e-9 and s["max_from_path_m"] < 1e-4
+
+
+def test_summary_is_json_safe_when_never_recovered() -> None:
+    # 0.3 m is too short to recover from a 10 cm offset: recovery was inf ("Infinity" in JSON)
+    import json
+
+    line = np.column_stack([np.linspace(0, 0.3, 31), np.zeros(31)])
+    s = track(line, scenario="nominal", compensator="none", offset_start=True).summary()
+    assert s["recovery_s"] is None
+    json.dumps(s, allow_nan=False)
+    assert all(v is None or math.isfinite(v) for v in s.values())
+
+
+def test_d_true_is_what_the_plant_applies() -> None:
+    # the disturbance fades to 0 below 0.3 m/s; the log used to show the full d(t) at rest
+    from studio.control import get_scenario
+
+    line = np.column_stack([np.linspace(0, 1.0, 11), np.zeros(11)])
+    r = track(line, scenario="seed", compensator="dob")
+    stopped = r.ref_speed == 0.0
+    assert np.any(stopped)
+    assert np.max(np.abs(r.d_true[stopped][10:])) < 1e-3
+    cruise = r.ref_speed >= 0.39
+    d = np.asarray(get_scenario("seed").disturbance(r.t))
+    assert np.allclose(r.d_true[cruise], d[cruise], atol=1e-12)
+
+
+def test_mpc_config_keeps_the_scenario_lag_unless_set() -> None:
+    from studio.control import get_scenario
+    from studio.control.track import _mpc_for
+
+    field = get_scenario("field")
+    assert _mpc_for(field, None).actuator_tau == 0.08
+    assert _mpc_for(field, MPCConfig(solver="osqp")).actuator_tau == 0.08
+    assert _mpc_for(field, MPCConfig(actuator_tau=0.0)).actuator_tau == 0.0
+    assert _mpc_for(field, MPCConfig(actuator_tau=0.05)).actuator_tau == 0.05
+    assert MPCConfig().tau == 0.0

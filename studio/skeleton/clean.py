@@ -44,6 +44,16 @@ _SPINE_BASE = JOINT_INDEX["SpineBase"]
 
 #: Scale factor from a median absolute deviation to a Gaussian standard deviation.
 MAD_TO_SIGMA = 1.4826
+#: Hard cap on the frames of the uniform clock (2**22: 38.8 h at 30 Hz); the readers already
+#: refuse recordings spanning more than 24 h.
+MAX_CLOCK_FRAMES = 2**22
+#: The uniform clock may hold at most this many times the input frames (plus a margin for short
+#: recordings): more means the time stamps are mostly one enormous gap, i.e. corrupt.
+MAX_CLOCK_RATIO = 20
+#: Tolerance (s) for comparing a clock time with an input time stamp. Times are compared
+#: relative to the first stamp, so it need only cover the rounding of stamps stored as epoch
+#: seconds (2.4e-7 s at 1.7e9 s) or converted from ms/µs.
+TIME_TOL_S = 1e-6
 
 
 @dataclass(frozen=True)
@@ -453,10 +463,32 @@ class Resampled:
     nearest: np.ndarray  #: (T,) index of the nearest input frame
 
 
-def uniform_clock(times: np.ndarray, rate_hz: float) -> np.ndarray:
-    """``t_k = t_0 + k / rate_hz`` for every ``k`` with ``t_k <= t_end`` (``(T,)`` seconds)."""
-    n = int(np.floor((times[-1] - times[0]) * rate_hz + 1e-9)) + 1
-    return times[0] + np.arange(n) / rate_hz
+def clock_frames(times: np.ndarray, rate_hz: float) -> float:
+    """Number of samples of :func:`uniform_clock` (a float: may be huge or not finite)."""
+    span = float(times[-1] - times[0])
+    return float(np.floor((span + TIME_TOL_S) * rate_hz)) + 1.0
+
+
+def uniform_clock(
+    times: np.ndarray, rate_hz: float, *, max_frames: int = MAX_CLOCK_FRAMES
+) -> np.ndarray:
+    """``t_k = t_0 + k / rate_hz`` for every ``k`` with ``t_k <= t_end`` (``(T,)`` seconds).
+
+    ``t_end`` is taken with a tolerance of :data:`TIME_TOL_S`, so the count does not depend on
+    the size of ``t_0`` (epoch seconds round the span).
+
+    Raises
+    ------
+    DataError
+        When the clock would have more than ``max_frames`` samples (or the span is not finite).
+    """
+    n = clock_frames(times, rate_hz)
+    if not n <= max_frames:
+        raise DataError(
+            f"a {rate_hz:g} Hz clock over {float(times[-1] - times[0]):.6g} s would have "
+            f"{n:.6g} frames; the limit is {max_frames} (corrupt time stamps?)"
+        )
+    return times[0] + np.arange(int(n)) / rate_hz
 
 
 def resample_joints(
@@ -490,6 +522,10 @@ def resample_joints(
         Output rate (Hz) and the longest gap to fill (s).
     """
     out_t = uniform_clock(times, rate_hz)
+    # Work on times relative to the first stamp with an absolute tolerance: with epoch seconds
+    # a relative tolerance would be hours wide.
+    rel = times - times[0]
+    out_rel = np.arange(out_t.shape[0]) / rate_hz
     n_out, n_j = out_t.shape[0], positions.shape[1]
     out = np.full((n_out, n_j, 3), np.nan)
     gap = np.zeros((n_out, n_j), dtype=bool)
@@ -503,28 +539,30 @@ def resample_joints(
         if not ok.any():
             gap[:, j] = long_gap[:, j] = True
             continue
-        tv, pv, iv = times[ok], positions[ok, j], frame_idx[ok]
+        tv, pv, iv = rel[ok], positions[ok, j], frame_idx[ok]
         for a in range(3):
-            out[:, j, a] = np.interp(out_t, tv, pv[:, a])
-        hi = np.clip(np.searchsorted(tv, out_t, side="left"), 1, max(tv.size - 1, 1))
+            out[:, j, a] = np.interp(out_rel, tv, pv[:, a])
+        hi = np.clip(np.searchsorted(tv, out_rel, side="left"), 1, max(tv.size - 1, 1))
         lo = hi - 1
         if tv.size == 1:
-            exact = np.isclose(out_t, tv[0])
+            exact = np.abs(out_rel - tv[0]) <= TIME_TOL_S
             gap[~exact, j] = long_gap[~exact, j] = True
             out[~exact, j] = np.nan
             continue
         span = tv[hi] - tv[lo]
         skipped = (iv[hi] - iv[lo]) > 1
-        on_sample = np.isclose(out_t, tv[lo]) | np.isclose(out_t, tv[hi])
+        on_sample = (np.abs(out_rel - tv[lo]) <= TIME_TOL_S) | (
+            np.abs(out_rel - tv[hi]) <= TIME_TOL_S
+        )
         is_gap = (skipped | (span > dropout_s)) & ~on_sample
-        outside = (out_t < tv[0] - 1e-9) | (out_t > tv[-1] + 1e-9)
+        outside = (out_rel < tv[0] - TIME_TOL_S) | (out_rel > tv[-1] + TIME_TOL_S)
         is_long = (is_gap & (span > max_gap_s)) | outside
         gap[:, j] = is_gap | outside
         long_gap[:, j] = is_long
     out[long_gap] = np.nan
-    nearest = np.clip(np.searchsorted(times, out_t), 0, times.shape[0] - 1)
+    nearest = np.clip(np.searchsorted(rel, out_rel), 0, rel.shape[0] - 1)
     left = np.clip(nearest - 1, 0, None)
-    use_left = np.abs(times[left] - out_t) <= np.abs(times[nearest] - out_t)
+    use_left = np.abs(rel[left] - out_rel) <= np.abs(rel[nearest] - out_rel)
     nearest = np.where(use_left, left, nearest)
     return Resampled(out_t, out, gap, long_gap, nearest)
 
@@ -608,7 +646,9 @@ def clean_recording(
     Raises
     ------
     DataError
-        No body, too few frames, or the chosen body never appears.
+        No body, too few frames, the chosen body never appears, or a uniform clock that would
+        exceed :data:`MAX_CLOCK_RATIO` × the input frames (+100) or :data:`MAX_CLOCK_FRAMES`
+        (a huge gap in the time stamps). Messages name ``recording.source.file``.
     ConfigError
         An option is out of range, or ``body`` names no body of the recording.
     """
@@ -618,13 +658,32 @@ def clean_recording(
             opts = CleanOptions(**{**opts.__dict__, **overrides})
         except TypeError as exc:
             raise ConfigError(f"unknown clean option: {exc}") from None
+    name = recording.source.file
     if recording.n_frames < 2:
+        raise DataError(f"recording {name} has {recording.n_frames} frame(s); need 2")
+    times = np.asarray(recording.times, dtype=np.float64)
+    if not np.isfinite(times).all() or (np.diff(times) <= 0).any():
+        raise DataError(f"recording {name}: times must be finite and strictly increasing")
+    n_clock = clock_frames(times, opts.rate_hz)
+    limit = min(MAX_CLOCK_FRAMES, MAX_CLOCK_RATIO * recording.n_frames + 100)
+    if not n_clock <= limit:
+        k = int(np.argmax(np.diff(times)))
         raise DataError(
-            f"recording {recording.source.path} has {recording.n_frames} frame(s); need 2"
+            f"recording {name}: {recording.n_frames} frames over "
+            f"{float(times[-1] - times[0]):.6g} s would become {n_clock:.6g} frames at "
+            f"{opts.rate_hz:g} Hz, more than {limit} ({MAX_CLOCK_RATIO}× the input, at most "
+            f"{MAX_CLOCK_FRAMES}); the largest gap is {float(times[k + 1] - times[k]):.6g} s "
+            f"after t = {float(times[k]):.6g} s (corrupt time stamps? otherwise split the "
+            "recording or lower rate_hz)"
+        )
+    if n_clock < 2:
+        raise DataError(
+            f"recording {name}: {recording.n_frames} frames within "
+            f"{float(times[-1] - times[0]):.6g} s, less than one frame at {opts.rate_hz:g} Hz"
         )
     bodies = [b for b in recording.bodies if b.present.any()]
     if not bodies:
-        raise DataError(f"recording {recording.source.path} has no body in any frame")
+        raise DataError(f"recording {name} has no body in any frame")
     steps: list[CleaningStep] = []
     ids = [b.body_id for b in recording.bodies]
 
@@ -720,7 +779,7 @@ def clean_recording(
         )
     )
     if not usable.any():
-        raise DataError(f"recording {recording.source.path}: no usable joint sample after cleaning")
+        raise DataError(f"recording {name}: no usable joint sample after cleaning")
 
     # 5. resample + gaps
     res = resample_joints(

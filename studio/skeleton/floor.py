@@ -494,7 +494,7 @@ def fit_floor(
                     "n_points": int(sub.shape[0]),
                 }
                 if major < opts.min_spread_m:
-                    refused = f"feet spread {major:.2f} m < {opts.min_spread_m:g} m"
+                    refused = f"feet spread only {major:.2f} m (< {opts.min_spread_m:g} m)"
                 elif frac < opts.min_inlier_fraction:
                     refused = f"inlier fraction {frac:.2f} < {opts.min_inlier_fraction:g}"
                 elif resid > opts.max_residual_m:

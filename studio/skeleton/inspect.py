@@ -7,6 +7,7 @@ import os
 
 import numpy as np
 
+from studio.skeleton.floor import FloorFit
 from studio.skeleton.model import N_JOINTS, Confidence, Recording
 from studio.skeleton.segment import Analysis, analyse_recording
 
@@ -20,6 +21,23 @@ INSPECT_KEYS: tuple[str, ...] = (
 def _finite(x: float) -> float | None:
     """JSON has no NaN: ``None`` for a non-finite number."""
     return float(x) if math.isfinite(x) else None
+
+
+def floor_note(fit: FloorFit, fmt: str) -> str:
+    """One line on how the floor was found; for the default estimate, why and how to fix it."""
+    if fit.method != "default":
+        return fit.note
+    refused = next((a for a in fit.attempts if a.startswith("fit refused: ")), "")
+    reason = refused.removeprefix("fit refused: ") or "no fit"
+    height = (
+        "the height of the BVH origin above the floor"
+        if fmt == "bvh"
+        else "the sensor's height above the floor"
+    )
+    return (
+        f"floor not fitted: {reason}; the height and tilt are a guess. Pass --sensor-height "
+        f"({height}, m) and --tilt (degrees, positive looking down)"
+    )
 
 
 def summarise(recording: Recording, analysis: Analysis) -> dict[str, object]:
@@ -55,6 +73,7 @@ def summarise(recording: Recording, analysis: Analysis) -> dict[str, object]:
             "height_m": _finite(fl.height_m),
             "tilt_deg": _finite(fl.tilt_deg),
             "ok": bool(fl.ok),
+            "note": floor_note(fl, recording.source.format),
         },
         "ground_track": {
             "length_m": float(analysis.track.length_m),
@@ -76,7 +95,9 @@ def inspect_recording(
     Keys (exactly :data:`INSPECT_KEYS`): ``format``, ``frames``, ``duration_s``, ``rate_hz``
     (median frame rate of the file), ``bodies`` (``[{id, frames}]``), ``joints`` (25),
     ``confidence`` (fractions ``tracked``/``inferred``/``missing`` of the joint samples of every
-    body in the frames it appears in), ``floor`` (``method``, ``height_m``, ``tilt_deg``, ``ok``),
+    body in the frames it appears in), ``floor`` (``method``, ``height_m``, ``tilt_deg``, ``ok``,
+    and ``note``: how the floor was found, and for ``method == "default"`` why no fit and which
+    options fix it; for BVH ``height_m`` is the height of the BVH origin above the floor),
     ``ground_track`` (``length_m``, ``bbox_m`` = ``[x_min, y_min, x_max, y_max]`` in the floor
     frame), ``segments`` (``[{start_s, end_s, activity}]``). Non-finite numbers are ``None``.
 
@@ -114,9 +135,16 @@ def format_inspect(summary: dict[str, object]) -> str:
         + ", ".join(f"{b['id']} ({b['frames']} frames)" for b in bodies),  # type: ignore[union-attr]
         f"confidence  tracked {conf['tracked']:.1%}, inferred {conf['inferred']:.1%}, "  # type: ignore[index]
         f"missing {conf['missing']:.1%}",  # type: ignore[index]
-        f"floor       {fl['method']}{'' if fl['ok'] else ' (not trustworthy)'}: sensor "  # type: ignore[index]
-        f"{_num(fl['height_m'], '.3f')} m high, tilted {_num(fl['tilt_deg'], '.1f')}°",  # type: ignore[index]
+        f"floor       {fl['method']}{'' if fl['ok'] else ' (not trustworthy)'}: "  # type: ignore[index]
+        + (
+            f"BVH origin {_num(fl['height_m'], '.3f')} m above the floor, frame tilted "  # type: ignore[index]
+            if s["format"] == "bvh"
+            else f"sensor {_num(fl['height_m'], '.3f')} m high, tilted "  # type: ignore[index]
+        )
+        + f"{_num(fl['tilt_deg'], '.1f')}°",  # type: ignore[index]
     ]
+    if not fl["ok"] and fl.get("note"):  # type: ignore[index, union-attr]
+        lines.append(f"            {fl['note']}")  # type: ignore[index]
     bbox = gt["bbox_m"]  # type: ignore[index]
     box = (
         "-"

@@ -53,15 +53,29 @@ class Confidence(IntEnum):
 class Source:
     """Where a recording came from.
 
+    ``path``, ``format``, ``sha256`` and ``notes`` are the provenance of the original recording:
     ``format`` is a short name (``"ntu"``, ``"kinectron"``, ``"k4abt_json"``, ``"k4abt_csv"``,
     ``"bvh"``, ``"native"``); ``notes`` are human-readable lines about conversions the reader made
-    (units, axis flips, joint mappings, dropped channels).
+    (units, axis flips, joint mappings, dropped channels). A native zip stores and gives back
+    this provenance unchanged, so for a recording read from a native file ``path`` is the file
+    the zip was made from.
+
+    ``read_from`` is the file this recording was actually read from (what messages name; see
+    :attr:`file`), empty for a recording made in memory. It is not provenance: it is not part of
+    equality and the native writer does not store it, so a native round trip gives back an equal
+    ``Source``.
     """
 
     path: str
     format: str
     sha256: str = ""
     notes: tuple[str, ...] = ()
+    read_from: str = field(default="", compare=False)
+
+    @property
+    def file(self) -> str:
+        """The file to name in messages: ``read_from`` when known, else ``path``."""
+        return self.read_from or self.path
 
 
 @dataclass(frozen=True)

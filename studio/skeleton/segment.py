@@ -22,12 +22,14 @@ with a ±8 cm dead band, well below the 25 to 40 cm lead of a walking step) beco
 
 Demonstrations are the walk segments. When the operator walks back to the start between
 demonstrations, those return walks go the other way: with ``returns="skip"`` the walks whose
-displacement points against the net displacement of all walks (from the first start to the last
-end) are left out. ``boundaries=[(start_s, end_s), ...]`` overrides all of this.
+displacement points against the direction most walks take along the walking axis (on a tie, the
+first walk's) are left out (:func:`return_walks`). ``boundaries=[(start_s, end_s), ...]``
+overrides all of this.
 """
 
 from __future__ import annotations
 
+import heapq
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
@@ -43,6 +45,8 @@ from studio.skeleton.model import JOINT_INDEX, Recording
 from studio.skeleton.track import GroundTrack, ground_track
 
 Activity = Literal["walking", "standing", "turning", "absent"]
+#: Walks that end closer than this to where they started (m) are loops: neither way, so kept.
+MIN_RETURN_DISPLACEMENT_M = 0.3
 ACTIVITIES: tuple[str, ...] = ("walking", "standing", "turning", "absent")
 
 
@@ -162,26 +166,62 @@ def count_steps(lead: np.ndarray, *, hysteresis_m: float = 0.08) -> int:
 
 
 def _absorb_short(labels: np.ndarray, min_len: dict[str, int]) -> np.ndarray:
-    """Relabel runs shorter than their minimum as the longer neighbouring run, shortest first."""
+    """Relabel runs shorter than their minimum as the longer neighbouring run, shortest first.
+
+    Ties go to the earlier run, and between two neighbours of equal length to the left one. A
+    relabelled run merges with its neighbours of the new label, and the merged run is judged
+    again. A heap of the short runs and a linked list of all runs make this
+    ``O(T + R log R)`` for ``R`` runs (a scan per absorbed run was ``O(R T)``).
+    """
+    n = labels.size
+    if n == 0:
+        return labels.copy()
+    change = np.flatnonzero(labels[1:] != labels[:-1]) + 1
+    start = [0, *change.tolist()]
+    end = [*change.tolist(), n]
+    label = [labels[a] for a in start]
+    r = len(start)
+    prev = list(range(-1, r - 1))
+    nxt = [*range(1, r), -1]
+    alive = [True] * r
+    count = r
+
+    def short(k: int) -> bool:
+        return end[k] - start[k] < min_len.get(label[k], 1)
+
+    heap = [(end[k] - start[k], start[k], k) for k in range(r) if short(k)]
+    heapq.heapify(heap)
+    while heap and count > 1:
+        length, a, k = heapq.heappop(heap)
+        if not alive[k] or start[k] != a or end[k] - start[k] != length:
+            continue  # stale: the run was merged or has grown since
+        left, right = prev[k], nxt[k]
+        if right < 0 or (left >= 0 and end[left] - start[left] >= end[right] - start[right]):
+            new = label[left]
+        else:
+            new = label[right]
+        label[k] = new
+        for other in (left, right):
+            if other >= 0 and label[other] == new:
+                # Merge ``other`` into ``k``.
+                start[k], end[k] = min(start[k], start[other]), max(end[k], end[other])
+                alive[other] = False
+                count -= 1
+                if other == left:
+                    prev[k] = prev[other]
+                    if prev[k] >= 0:
+                        nxt[prev[k]] = k
+                else:
+                    nxt[k] = nxt[other]
+                    if nxt[k] >= 0:
+                        prev[nxt[k]] = k
+        if short(k):
+            heapq.heappush(heap, (end[k] - start[k], start[k], k))
     lab = labels.copy()
-    while True:
-        runs = []
-        start = 0
-        for i in range(1, lab.size + 1):
-            if i == lab.size or lab[i] != lab[start]:
-                runs.append((start, i, lab[start]))
-                start = i
-        if len(runs) <= 1:
-            return lab
-        short = [(b - a, k) for k, (a, b, name) in enumerate(runs) if b - a < min_len.get(name, 1)]
-        if not short:
-            return lab
-        _, k = min(short)
-        a, b, _ = runs[k]
-        left = runs[k - 1] if k > 0 else None
-        right = runs[k + 1] if k + 1 < len(runs) else None
-        pick = max((r for r in (left, right) if r is not None), key=lambda r: r[1] - r[0])
-        lab[a:b] = pick[2]
+    for k in range(r):
+        if alive[k]:
+            lab[start[k] : end[k]] = label[k]
+    return lab
 
 
 def label_frames(
@@ -286,8 +326,8 @@ def split_demonstrations(
         Operator override: ``[(start_s, end_s), ...]`` used as they are (checked against the
         recording's time range).
     returns
-        ``"skip"``: leave out walks whose displacement ``d_i`` has ``d_i · D < 0`` with
-        ``D = Σ_i d_i`` (the net displacement); ``"keep"``: every walk.
+        ``"skip"``: leave out the walks :func:`return_walks` classifies as returns (against the
+        direction most walks take along the walking axis); ``"keep"``: every walk.
     """
     t0, t1 = float(track.times[0]), float(track.times[-1])
     if boundaries is not None:
@@ -312,10 +352,46 @@ def split_demonstrations(
     for s in walks:
         _, xy = track.between(s.start_s, s.end_s)
         disp.append(xy[-1] - xy[0] if len(xy) > 1 else np.zeros(2))
-    net = np.sum(disp, axis=0)
-    if np.linalg.norm(net) < 0.3:  # closed loops: nothing to tell returns by
-        return tuple(walks)
-    return tuple(s for s, d in zip(walks, disp, strict=True) if d @ net > 0)
+    keep = return_walks(np.array(disp)) == 0
+    return tuple(s for s, k in zip(walks, keep, strict=True) if k)
+
+
+def return_walks(
+    displacements: np.ndarray, *, min_m: float = MIN_RETURN_DISPLACEMENT_M
+) -> np.ndarray:
+    """Classify walks as demonstrations (0) or returns (1) by their displacements ``(n, 2)``.
+
+    The walks that go somewhere (``|d_i| >= min_m``) define the walking axis ``a``, the
+    principal eigenvector of ``Σ u_i u_iᵀ`` with ``u_i = d_i / |d_i|`` (sign-free, so walks
+    there and back both align with it). Each such walk points with (``u_i · a > 0``) or against
+    the axis; the direction taken by more walks is the demonstrated one, and on a tie the
+    direction of the first walk. Walks in the other direction are returns. Walks shorter than
+    ``min_m`` from start to end (closed loops) and walks across the axis (``|u_i · a| < 0.5``,
+    i.e. more than 60° off it) cannot be told apart and count as demonstrations.
+
+    Unlike the sign of the net displacement, this does not depend on how many returns the take
+    holds: a take cut right after a return (there, back, there, back) has a net displacement of
+    zero but still two demonstrations.
+    """
+    d = np.asarray(displacements, dtype=float).reshape(-1, 2)
+    out = np.zeros(d.shape[0], dtype=int)
+    norms = np.linalg.norm(d, axis=1)
+    moving = np.flatnonzero(np.isfinite(norms) & (norms >= min_m))
+    if moving.size < 2:
+        return out
+    u = d[moving] / norms[moving, None]
+    _, vecs = np.linalg.eigh(u.T @ u)
+    axis = vecs[:, -1]
+    along = u @ axis
+    sign = np.where(along >= 0.5, 1, np.where(along <= -0.5, -1, 0))
+    n_pos, n_neg = int((sign > 0).sum()), int((sign < 0).sum())
+    if n_pos == n_neg:
+        first = sign[np.flatnonzero(sign)[0]] if (sign != 0).any() else 1
+        dominant = int(first)
+    else:
+        dominant = 1 if n_pos > n_neg else -1
+    out[moving[sign == -dominant]] = 1
+    return out
 
 
 def demonstration_tracks(
@@ -397,7 +473,7 @@ def analyse_recording(
     )
     track = ground_track(skeleton, fl, sex=sex)
     if not track.valid.any():
-        raise DataError(f"{recording.source.path}: no frame with a centre of gravity")
+        raise DataError(f"{recording.source.file}: no frame with a centre of gravity")
     feats, labels, segs, demos = segment_take(
         skeleton, fl, track, options=segment, boundaries=boundaries
     )

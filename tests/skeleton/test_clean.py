@@ -238,3 +238,55 @@ def test_bad_input_and_options() -> None:
         CleanOptions(rate_hz=0)
     with pytest.raises(ConfigError, match="unknown clean option"):
         clean_recording(rec, smoothing="yes")
+
+
+# ----------------------------------------------------- review fixes: clock bounds, large clocks
+def test_a_huge_gap_is_a_data_error_not_a_huge_allocation() -> None:
+    rec = linear_recording(90)
+    for jump in (1e4, 3.6e6, 1e300):  # 2.8 h, 1000 h, absurd
+        times = rec.times.copy()
+        times[-1] = jump
+        with pytest.raises(DataError, match="largest gap") as info:
+            clean_recording(dataclasses.replace(rec, times=times))
+        assert "<linear>" in str(info.value)
+    times = rec.times.copy()
+    times[45:] += 1.0  # an ordinary 1 s pause is fine
+    skel, _ = clean_recording(dataclasses.replace(rec, times=times))
+    assert skel.n_frames == 90 + 30
+    with pytest.raises(DataError, match="limit"):
+        resample_joints(
+            np.array([0.0, 1e9]), np.zeros((2, 1, 3)), np.ones((2, 1), dtype=bool), rate_hz=30.0
+        )
+
+
+def test_time_stamps_closer_than_one_clock_tick_are_a_data_error() -> None:
+    rec = linear_recording(10)
+    with pytest.raises(DataError, match="less than one frame"):
+        clean_recording(dataclasses.replace(rec, times=np.arange(10) * 1e-9))
+
+
+@cache
+def _default_line() -> Recording:
+    from studio.skeleton.readers import read_recording
+
+    path = __import__("pathlib").Path(__file__).resolve().parents[2] / "sessions" / "default"
+    return read_recording(path / "straight_line.skeleton")
+
+
+@pytest.mark.parametrize("offset", [1e5, 1.7e9])
+def test_cleaning_does_not_depend_on_the_clock_offset(offset: float) -> None:
+    rec = _default_line()
+    skel0, rep0 = clean_recording(rec)
+    skel1, rep1 = clean_recording(dataclasses.replace(rec, times=rec.times + offset))
+    assert rep0.step("resample").counts["samples_filled"] == 1503  # the file's dropouts
+    # Same summaries and counts (the largest smoothing change to within the stamps' rounding).
+    assert [(s.name, s.summary) for s in rep1.steps] == [(s.name, s.summary) for s in rep0.steps]
+    for s0, s1 in zip(rep0.steps, rep1.steps, strict=True):
+        assert s1.counts == pytest.approx(s0.counts, rel=1e-4), s0.name
+    assert len(rep1.long_gaps) == len(rep0.long_gaps) == 1
+    for g0, g1 in zip(rep0.long_gaps, rep1.long_gaps, strict=True):
+        assert g0.joint == g1.joint
+        assert g1.start_s - offset == pytest.approx(g0.start_s, abs=1e-6)
+    assert skel1.n_frames == skel0.n_frames
+    np.testing.assert_array_equal(skel1.gap_mask, skel0.gap_mask)
+    np.testing.assert_allclose(skel1.positions, skel0.positions, atol=1e-5)

@@ -24,7 +24,8 @@ def test_default_c_shape_summary() -> None:
     assert set(s["confidence"]) == {"tracked", "inferred", "missing"}
     assert sum(s["confidence"].values()) == pytest.approx(1.0)
     assert s["floor"]["method"] == "fit" and s["floor"]["ok"] is True
-    assert set(s["floor"]) == {"method", "height_m", "tilt_deg", "ok"}
+    assert set(s["floor"]) == {"method", "height_m", "tilt_deg", "ok", "note"}
+    assert "RANSAC" in s["floor"]["note"]
     assert (
         set(s["ground_track"]) == {"length_m", "bbox_m"} and len(s["ground_track"]["bbox_m"]) == 4
     )
@@ -47,8 +48,22 @@ def test_real_kinectron_fallback_and_given_values(real) -> None:
         "height_m": 1.2,
         "tilt_deg": pytest.approx(5.0),
         "ok": True,
+        "note": g["floor"]["note"],
     }
-    assert "not trustworthy" in format_inspect(s)
+    assert "operator values" in g["floor"]["note"]
+    text = format_inspect(s)
+    assert "not trustworthy" in text
+
+
+def test_default_floor_says_why_and_how_to_fix_it(real) -> None:
+    s = inspect_recording(real.kinectron)
+    note = s["floor"]["note"]
+    assert "feet spread only 0.21 m (< 0.5 m)" in note
+    assert "--sensor-height" in note and "--tilt" in note and "sensor's height" in note
+    text = format_inspect(s)
+    assert note in text and "sensor 0.459 m high" in text
+    b = inspect_recording(real.bvh)
+    assert "BVH origin" in format_inspect(b) and "sensor" not in format_inspect(b)
 
 
 def test_real_azure_and_bvh(real) -> None:

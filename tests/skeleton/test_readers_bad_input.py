@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 
 from studio.errors import RecordingFormatError, RecordingTooLargeError
 from studio.skeleton.model import N_JOINTS, Recording
-from studio.skeleton.readers import FORMATS, dumps_native, parse_recording
+from studio.skeleton.readers import FORMATS, INTERNAL_ERROR_MARK, dumps_native, parse_recording
 from studio.skeleton.readers.k4abt import AZURE_JOINTS
 
 NAME = "take.rec"
@@ -306,11 +306,14 @@ _SETTINGS = settings(
 
 
 def _check(data: bytes) -> None:
+    """Every refusal is a deliberate one: one line, and never the catch-all wrapper."""
     for blob in (data, gzip.compress(data, mtime=0)):
         try:
             rec = parse_recording(blob, name=NAME, max_bytes=2**20)
         except RecordingFormatError as exc:
             assert "\n" not in str(exc)
+            assert INTERNAL_ERROR_MARK not in str(exc), str(exc)
+            assert exc.__cause__ is None, repr(exc.__cause__)
         else:
             assert isinstance(rec, Recording)
 
@@ -358,3 +361,120 @@ def test_fuzz_token_replacements(samples: dict[str, bytes], fmt: str, data: st.D
         a, b = spans[k]
         out[a:b] = token.encode()
     _check(bytes(out))
+
+
+# --------------------------------------------------- review fixes: time stamps, numbers, messages
+def _kinectron_with(samples: dict[str, bytes], **stamps: float) -> bytes:
+    """The Kinectron sample (stamps 11, 45, 45 ms) with ``r<k>=stamp`` replacing record k's."""
+    records = json.loads(samples["kinectron"])
+    for key, value in stamps.items():
+        records[int(key[1:])]["record_timestamp"] = value
+    return json.dumps(records).encode()
+
+
+@pytest.mark.parametrize(
+    ("stamps", "fragment"),
+    [
+        ({"r1": 1e300, "r2": 1e300}, "time stamp is 1e+300 ms, beyond 1e+10 s"),
+        ({"r1": 3.6e9, "r2": 3.6e9}, "spans 1000 h"),
+        ({"r1": 11.000001, "r2": 11.000001}, "time stamps too close (11 ms then 11.000001 ms"),
+    ],
+)
+def test_kinectron_absurd_time_stamps_are_refused(
+    samples: dict[str, bytes], stamps: dict[str, float], fragment: str
+) -> None:
+    err = _fails(_kinectron_with(samples, **stamps))
+    assert err.field == "[1].record_timestamp" and fragment in err.reason, err
+
+
+def test_k4abt_absurd_time_stamps_are_refused(samples: dict[str, bytes]) -> None:
+    doc = json.loads(samples["k4abt_json"])  # stamps 0, 33333, 66666 µs
+    doc["frames"][2]["timestamp_usec"] = 10**12
+    err = _fails(json.dumps(doc))
+    assert err.field == "frames[2].timestamp_usec" and "spans 277.8 h" in err.reason
+    assert "33333 µs then 1e+12 µs" in err.reason  # µs as in the file, not seconds
+    doc["frames"][2]["timestamp_usec"] = 33333.5
+    err = _fails(json.dumps(doc))
+    assert "too close" in err.reason and "33333 µs then 33333.5 µs" in err.reason
+    text = samples["k4abt_csv"].decode().replace("\r\n", "\n")  # stamps 100, 100, 33433 µs
+    lines = text.split("\n")
+    err = _fails(_replace_line(text, 4, lines[3].replace("33433;", "100.5;", 1)))
+    assert err.line == 4 and err.field == "timestamp" and "too close" in err.reason
+    err = _fails(_replace_line(text, 4, lines[3].replace("33433;", "1e12;", 1)))
+    assert err.line == 4 and "spans" in err.reason
+
+
+def test_bvh_and_ntu_time_limits(samples: dict[str, bytes]) -> None:
+    text = samples["bvh"].decode()
+    err = _fails(text.replace("Frame Time: 0.033333", "Frame Time: 1e-9"))
+    assert "Frame Time" in err.reason and "0.001" in err.reason
+    err = _fails(text.replace("Frames: 3", "Frames: 9000000").replace("0.033333", "0.1"))
+    assert "Frames: 9000000" in err.reason and "24 h" in err.reason
+    err = _fails(_replace_line(samples["ntu"].decode(), 1, "3000000"))
+    assert err.line == 1 and "at most 24 h" in err.reason
+
+
+def test_body_frames_are_bounded(samples: dict[str, bytes], monkeypatch) -> None:
+    import studio.skeleton.readers._common as common
+
+    monkeypatch.setattr(common, "MAX_BODY_FRAMES", 3)
+    err = _fails(samples["kinectron"])  # 2 bodies x 2 frames
+    assert isinstance(err, RecordingTooLargeError) and "2 bodies × 2 frames" in err.reason
+
+
+def test_counts_and_numbers_are_plain_ascii(samples: dict[str, bytes]) -> None:
+    ntu = samples["ntu"].decode()
+    for token in ("１", "1_0", "+1", "٣"):
+        err = _fails(_replace_line(ntu, 2, token))
+        assert err.line == 2 and "a whole number" in err.reason, token
+    joint = ntu.split("\n")[4].split()
+    err = _fails(_replace_line(ntu, 5, " ".join(["1_0", *joint[1:]])))
+    assert err.line == 5 and err.field == "x" and "'1_0'" in err.reason
+    err = _fails(_replace_line(ntu, 5, " ".join(["０.1", *joint[1:]])))
+    assert err.line == 5 and err.field == "x"
+    err = _fails(_replace_line(ntu, 3, "7 0 1 1 1 1 0 -0.1_5 0.1 2"))
+    assert err.line == 3 and err.field == "leanX"
+    csv = samples["k4abt_csv"].decode().replace("\r\n", "\n")
+    row = csv.split("\n")[1].split(";")
+    err = _fails(_replace_line(csv, 2, ";".join([*row[:3], "1_000", *row[4:]])))
+    assert err.line == 2 and err.field == "PELVIS (x)" and "'1_000'" in err.reason
+    bvh = samples["bvh"].decode()
+    err = _fails(bvh.replace("1.0 90.0 2.0", "1.0 9_0.0 2.0", 1))
+    assert err.field == "Hips Yposition" and "'9_0.0'" in err.reason
+    err = _fails(bvh.replace("OFFSET 0 90 0", "OFFSET 0 9_0 0", 1))
+    assert "OFFSET value" in err.reason
+
+
+def test_k4abt_num_bodies_must_match(samples: dict[str, bytes]) -> None:
+    doc = json.loads(samples["k4abt_json"])
+    doc["frames"][1]["num_bodies"] = 3
+    err = _fails(json.dumps(doc))
+    assert err.field == "frames[1].num_bodies" and "3 but the frame lists 0" in err.reason
+    doc["frames"][1]["num_bodies"] = "0"
+    assert _fails(json.dumps(doc)).field == "frames[1].num_bodies"
+    del doc["frames"][1]["num_bodies"]  # absent is fine
+    assert parse_recording(json.dumps(doc).encode()).n_frames == 3
+
+
+def test_messages_show_plain_numbers(samples: dict[str, bytes]) -> None:
+    ntu = samples["ntu"].decode()
+    joint = ntu.split("\n")[4].split()
+    csv = samples["k4abt_csv"].decode().replace("\r\n", "\n")
+    row = csv.split("\n")[1].split(";")
+    doc = json.loads(samples["k4abt_json"])
+    doc["frames"][2]["timestamp_usec"] = 33333
+    bvh = samples["bvh"].decode()
+    cases = {
+        "(45 ms then 1 ms)": _kinectron_with(samples, r1=45, r2=1),
+        "x = 1e+300 m": _replace_line(ntu, 5, " ".join(["1e300", *joint[1:]])),
+        "trackingState is 2.5": _replace_line(ntu, 5, " ".join([*joint[:11], "2.5"])),
+        "confidence 5;": _replace_line(csv, 2, ";".join([*row[:2], "5", *row[3:]])),
+        "body index, got 1.5": _replace_line(csv, 2, ";".join([row[0], "1.5", *row[2:]])),
+        "x = nan mm": _replace_line(csv, 2, ";".join([*row[:3], "nan", *row[4:]])),
+        "(100 µs then 99 µs)": _replace_line(csv, 4, ";".join(["99", *row[1:]])),
+        "(33333 µs then 33333 µs)": json.dumps(doc),
+        "value 100000000 is not finite": bvh.replace("5.0 -3.0 10.0", "1e8 -3.0 10.0", 1),
+    }
+    for fragment, data in cases.items():
+        text = str(_fails(data))
+        assert "np." not in text and fragment in text, (fragment, text)

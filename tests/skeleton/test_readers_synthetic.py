@@ -7,6 +7,7 @@ import gzip
 import io
 import itertools
 import json
+import re
 import zipfile
 from pathlib import Path
 from types import SimpleNamespace
@@ -533,3 +534,28 @@ def test_writers_check_what_the_readers_would_refuse(
     back = read_recording(write_ntu(tmp_path / "w.skeleton", wide))
     np.testing.assert_array_equal(back.bodies[1].confidence, rec.bodies[1].confidence)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["w.skeleton"]
+
+
+def test_native_files_are_named_as_read_and_keep_their_provenance(
+    synth: SimpleNamespace, tmp_path: Path
+) -> None:
+    from studio.skeleton.clean import clean_recording
+
+    rec = synth.make_recording()
+    out = write_native(tmp_path / "mine.rec", rec)
+    back = read_recording(out)
+    assert back.source == rec.source and back.source.path == "synthetic"  # provenance, unchanged
+    assert back.source.read_from == str(out) and back.source.file == str(out)
+    assert dumps_native(back) == dumps_native(rec)  # read_from is not stored
+    one = dataclasses.replace(
+        rec,
+        times=rec.times[:1],
+        bodies=tuple(
+            dataclasses.replace(b, positions=b.positions[:1], confidence=b.confidence[:1])
+            for b in rec.bodies
+        ),
+    )
+    with pytest.raises(DataError, match=re.escape(str(tmp_path / "one.rec"))):
+        clean_recording(read_recording(write_native(tmp_path / "one.rec", one)))
+    ntu = read_recording(write_ntu(tmp_path / "x.skeleton", rec))
+    assert ntu.source.path == ntu.source.read_from == str(tmp_path / "x.skeleton")

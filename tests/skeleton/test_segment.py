@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import time
 from functools import cache
 from pathlib import Path
 
@@ -9,13 +11,16 @@ import numpy as np
 import pytest
 
 from studio.errors import ConfigError
+from studio.skeleton.model import Recording
 from studio.skeleton.readers import read_recording
 from studio.skeleton.segment import (
     Analysis,
     SegmentOptions,
+    _absorb_short,
     analyse_recording,
     count_steps,
     demonstrations_from_file,
+    return_walks,
     split_demonstrations,
 )
 from studio.skeleton.synth import GroundTruth, c_shape_path, straight_line_path, synthesize
@@ -101,3 +106,79 @@ def test_real_files_are_segmented_sensibly(real) -> None:
     walk = analyse_recording(read_recording(real.bvh))
     (demo,) = walk.demonstrations
     assert demo.duration_s > 8.0 and demo.steps >= 10 and 14.0 < demo.distance_m < 16.0
+
+
+# --------------------------------------------- review fixes: out-and-back takes, _absorb_short
+def _until(rec: Recording, t_end: float) -> Recording:
+    keep = rec.times <= t_end
+    return dataclasses.replace(
+        rec,
+        times=rec.times[keep],
+        bodies=tuple(
+            dataclasses.replace(b, positions=b.positions[keep], confidence=b.confidence[keep])
+            for b in rec.bodies
+        ),
+    )
+
+
+def test_out_and_back_take_keeps_only_the_walks_there() -> None:
+    rec, truth = synthesize(straight_line_path(), n_walks=3, seed=21)
+    an = analyse_recording(rec)  # there, back, there, back, there
+    assert sum(s.activity == "walking" for s in an.segments) == 5
+    assert_matches(an, truth)
+    # Cut right after the second return: the walks cancel (net displacement ~0), yet only the
+    # two walks there are demonstrations.
+    walks = [s for s in an.segments if s.activity == "walking"]
+    cut = analyse_recording(_until(rec, walks[3].end_s + 0.5))
+    assert sum(s.activity == "walking" for s in cut.segments) == 4
+    assert len(cut.demonstrations) == 2
+    for seg, (a, b) in zip(cut.demonstrations, truth.walks[:2], strict=True):
+        assert abs(seg.start_s - a) < 0.3 and abs(seg.end_s - b) < 0.3
+
+
+def test_return_walks_by_the_dominant_direction() -> None:
+    x, y = np.array([3.0, 0.1]), np.array([0.0, 2.0])
+    assert return_walks(np.array([x, -x])).tolist() == [0, 1]
+    assert return_walks(np.array([x, -x, x, -x])).tolist() == [0, 1, 0, 1]
+    assert return_walks(np.array([-x, x, -x, x, x])).tolist() == [1, 0, 1, 0, 0]  # majority
+    assert return_walks(np.array([x, 0.1 * y, -x])).tolist() == [0, 0, 1]  # a loop is kept
+    assert return_walks(np.array([x, y, -x])).tolist() == [0, 0, 1]  # across the axis: kept
+    assert return_walks(np.array([x])).tolist() == [0]
+
+
+def _absorb_reference(labels: np.ndarray, min_len: dict[str, int]) -> np.ndarray:
+    """The original O(runs × T) loop, as the specification of ``_absorb_short``."""
+    lab = labels.copy()
+    while True:
+        runs, start = [], 0
+        for i in range(1, lab.size + 1):
+            if i == lab.size or lab[i] != lab[start]:
+                runs.append((start, i, lab[start]))
+                start = i
+        if len(runs) <= 1:
+            return lab
+        short = [(b - a, k) for k, (a, b, name) in enumerate(runs) if b - a < min_len.get(name, 1)]
+        if not short:
+            return lab
+        _, k = min(short)
+        a, b, _ = runs[k]
+        nbrs = runs[max(k - 1, 0) : k] + runs[k + 1 : k + 2]  # left first: it wins ties
+        pick = max(nbrs, key=lambda r: r[1] - r[0])
+        lab[a:b] = pick[2]
+
+
+def test_absorb_short_matches_the_reference_and_is_fast() -> None:
+    rng = np.random.default_rng(5)
+    names = ["walking", "standing", "turning", "absent"]
+    for _ in range(300):
+        n = int(rng.integers(0, 60))
+        lab = np.array(rng.choice(names[: int(rng.integers(1, 5))], size=n), dtype=object)
+        if n and rng.random() < 0.5:
+            m = max(1, n // 4)
+            lab = np.array(np.repeat(lab[:m], rng.integers(1, 9, size=m)), dtype=object)
+        min_len = {name: int(rng.integers(1, 10)) for name in names}
+        np.testing.assert_array_equal(_absorb_short(lab, min_len), _absorb_reference(lab, min_len))
+    flicker = np.array(rng.choice(names[:3], size=18000), dtype=object)  # 10 min at 30 Hz
+    t0 = time.perf_counter()
+    _absorb_short(flicker, {"walking": 30, "standing": 12, "turning": 12, "absent": 1})
+    assert time.perf_counter() - t0 < 1.0  # the reference takes about 25 s

@@ -42,6 +42,7 @@ from studio.skeleton.readers.ntu import dumps_ntu, read_ntu, write_ntu
 __all__ = [
     "DEFAULT_MAX_BYTES",
     "FORMATS",
+    "INTERNAL_ERROR_MARK",
     "detect_format",
     "dumps_kinectron",
     "dumps_native",
@@ -57,6 +58,9 @@ __all__ = [
 FORMATS: tuple[str, ...] = ("ntu", "kinectron", "k4abt_json", "k4abt_csv", "bvh", "native")
 #: Default size limit, applied to the file and again to its decompressed content.
 DEFAULT_MAX_BYTES = 256 * 2**20
+
+#: Starts the message of an error no reader check foresaw (a bug, not a fault of the file).
+INTERNAL_ERROR_MARK = "internal reader error"
 
 _GZIP_MAGIC = b"\x1f\x8b"
 _NTU_START = re.compile(rb"[ \t]*\d+[ \t]*(\r?\n|$)")
@@ -89,7 +93,8 @@ def read_recording(
     Recording
         Times in seconds, positions ``(T, 25, 3)`` in metres (see
         :mod:`studio.skeleton.model` for the frame), ``source.sha256`` of the file's bytes as
-        stored on disk (for the native format: the stored provenance, unchanged).
+        stored on disk (for the native format: the stored provenance, unchanged) and
+        ``source.read_from`` the ``path`` given here (what later messages name).
 
     Raises
     ------
@@ -127,7 +132,8 @@ def parse_recording(
 ) -> Recording:
     """Parse a recording from bytes (an upload, a session member); see :func:`read_recording`.
 
-    ``name`` stands for the file in messages and in ``source.path``.
+    ``name`` stands for the file in messages, in ``source.read_from`` and (except for native
+    files, which keep their stored provenance) in ``source.path``.
     """
     _check_options(format, bvh_unit)
     if len(raw) > max_bytes:
@@ -148,16 +154,24 @@ def parse_recording(
         raise
     except Exception as exc:
         # A parser bug or a resource failure on hostile input must still reach the user as one
-        # line about the file, not as a traceback.
+        # line about the file, not as a traceback. Every deliberate error names its line or
+        # field; this one says it is a bug (the fuzz tests assert it never happens).
         detail = " ".join(str(exc).split())[:200]
         raise RecordingFormatError(
-            name, f"could not read as {fmt}: {type(exc).__name__}: {detail}"
+            name,
+            f"{INTERNAL_ERROR_MARK} while reading as {fmt}: {type(exc).__name__}: {detail} "
+            "(please report this with the file)",
         ) from exc
     if fmt == "native":
-        return recording
+        # The stored provenance stays as it is; only where it was read from is added.
+        return dataclasses.replace(
+            recording, source=dataclasses.replace(recording.source, read_from=name)
+        )
     return dataclasses.replace(
         recording,
-        source=dataclasses.replace(recording.source, sha256=hashlib.sha256(raw).hexdigest()),
+        source=dataclasses.replace(
+            recording.source, sha256=hashlib.sha256(raw).hexdigest(), read_from=name
+        ),
     )
 
 

@@ -36,7 +36,16 @@ from studio.skeleton.model import (
     Recording,
     Source,
 )
-from studio.skeleton.readers._common import MAX_ABS_COORD_M, decode_text
+from studio.skeleton.readers._common import (
+    MAX_ABS_COORD_M,
+    MAX_BODY_FRAMES,
+    MAX_SPAN_S,
+    MIN_STEP_S,
+    decode_text,
+    is_number_token,
+    num,
+    strict_ascii,
+)
 
 #: Metres per file unit for the units ``read_bvh`` accepts besides ``"auto"``.
 BVH_UNITS: dict[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001, "inch": 0.0254}
@@ -162,8 +171,8 @@ def read_bvh(
     RecordingFormatError
         With line (and channel) for any deviation from the grammar, unknown channel names,
         duplicate joint names, a frame line with the wrong number of values, a non-numeric or
-        non-finite value, ``Frames`` not matching the lines, a ``Frame Time`` that is not
-        positive, or joints further than 100 m from the origin.
+        non-finite value, ``Frames`` not matching the lines, a ``Frame Time`` below 1 ms or
+        above 10 s, more than 24 h of frames, or joints further than 100 m from the origin.
     ConfigError
         For an unknown ``unit`` or a ``joint_map`` key that is no Kinect v2 joint.
     """
@@ -258,12 +267,11 @@ def _parse_hierarchy(lines: list[str], path: str) -> list[_Joint]:
 
     def number(what: str) -> float:
         tok, line = take(what)
-        try:
-            value = float(tok)
-        except ValueError:
+        if not is_number_token(tok):
             raise RecordingFormatError(
                 path, f"expected {what} (a number), got {tok[:40]!r}", line=line
-            ) from None
+            )
+        value = float(tok)
         if not abs(value) < 1e9:
             raise RecordingFormatError(path, f"{what} {tok!r} is not a sane number", line=line)
         return value
@@ -364,15 +372,20 @@ def _parse_motion_header(lines: list[str], motion: int, path: str) -> tuple[int,
     if n_frames < 1:
         raise RecordingFormatError(path, "Frames: 0; the file holds no frames", line=fi + 1)
     m = re.fullmatch(r"\s*Frame\s+Time\s*:\s*(\S+)\s*", tline)
-    try:
-        dt = float(m.group(1)) if m else float("nan")
-    except ValueError:
-        dt = float("nan")
-    if not 0.0 < dt <= 10.0:
+    dt = float(m.group(1)) if m and is_number_token(m.group(1)) else float("nan")
+    if not MIN_STEP_S - 1e-12 <= dt <= 10.0:
         raise RecordingFormatError(
             path,
-            f"expected 'Frame Time: dt' with 0 < dt ≤ 10 s, got {tline.strip()[:40]!r}",
+            f"expected 'Frame Time: dt' with {num(MIN_STEP_S)} ≤ dt ≤ 10 s, got "
+            f"{tline.strip()[:40]!r}",
             line=ti + 1,
+        )
+    if (n_frames - 1) * dt > MAX_SPAN_S or n_frames > MAX_BODY_FRAMES:
+        raise RecordingFormatError(
+            path,
+            f"Frames: {n_frames} at {num(dt)} s is {num((n_frames - 1) * dt / 3600, 4)} h; "
+            f"expected at most {num(MAX_SPAN_S / 3600)} h and {MAX_BODY_FRAMES} frames",
+            line=fi + 1,
         )
     return n_frames, dt, ti + 1
 
@@ -416,25 +429,30 @@ def _parse_frames(
     except (ValueError, OverflowError):
         values = None
     labels = [f"{j.name} {c[0].upper()}{c[1:]}" for j in joints for c in j.channels]
-    if values is None:
+    if values is None or not all(strict_ascii(line) for line in lines[first:end]):
         for r, row in enumerate(rows):
             for c, tok in enumerate(row):
-                try:
-                    float(tok)
-                except ValueError:
+                if not is_number_token(tok):
                     raise RecordingFormatError(
                         path,
                         f"expected a number, got {tok[:40]!r}",
                         line=first + r + 1,
                         field=labels[c],
-                    ) from None
+                    )
+            if not strict_ascii(lines[first + r]):
+                raise RecordingFormatError(
+                    path,
+                    "a character other than ASCII digits, signs, '.', 'e' and white space in "
+                    "a frame line",
+                    line=first + r + 1,
+                )
         raise RecordingFormatError(path, "channel values could not be converted to numbers")
     bad = ~(np.abs(values) <= _MAX_ABS_ANGLE_DEG)
     if bad.any():
         r, c = np.unravel_index(int(np.argmax(bad)), bad.shape)
         raise RecordingFormatError(
             path,
-            f"value {values[r, c]!r} is not finite or absurd (beyond ±{_MAX_ABS_ANGLE_DEG:g})",
+            f"value {num(values[r, c])} is not finite or absurd (beyond ±{_MAX_ABS_ANGLE_DEG:g})",
             line=first + int(r) + 1,
             field=labels[c],
         )

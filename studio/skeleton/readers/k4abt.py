@@ -32,6 +32,9 @@ from studio.skeleton.readers._common import (
     assemble,
     check_times,
     decode_text,
+    is_number_token,
+    num,
+    strict_ascii,
 )
 from studio.skeleton.readers._json import describe, is_number, load_json
 
@@ -102,7 +105,8 @@ def read_k4abt_json(data: bytes, path: str) -> Recording:
     RecordingFormatError
         Naming the JSON field (``frames[3].bodies[0].joint_positions[5]``) for missing or
         non-numeric values, a joint count other than 32, coordinates beyond 100 m, time stamps
-        that do not increase, or one body id twice in a frame.
+        that do not increase (by at least 1 ms, over at most 24 h), a ``num_bodies`` that does
+        not match ``bodies``, or one body id twice in a frame.
     """
     doc = load_json(data, path)
     if not isinstance(doc, dict):
@@ -171,7 +175,22 @@ def read_k4abt_json(data: bytes, path: str) -> Recording:
             ids.append(bid)
             points.append(joints)
             where.append(f"{bat}.joint_positions")
-    check_times(times, path, [(None, f"frames[{f}].timestamp_usec") for f in range(len(frames))])
+        if "num_bodies" in frame:
+            declared = frame["num_bodies"]
+            if type(declared) is not int or declared != len(bodies):
+                raise RecordingFormatError(
+                    path,
+                    f"num_bodies is {describe(declared)} but the frame lists {len(bodies)} "
+                    "bodies; expected the two to agree",
+                    field=f"{at}.num_bodies",
+                )
+    check_times(
+        times,
+        path,
+        [(None, f"frames[{f}].timestamp_usec") for f in range(len(frames))],
+        scale=1e6,
+        unit="µs",
+    )
 
     n = len(points)
     positions = np.empty((0, N_JOINTS, 3))
@@ -189,7 +208,9 @@ def read_k4abt_json(data: bytes, path: str) -> Recording:
     }
     return Recording(
         times=times,
-        bodies=assemble(times, np.asarray(frame_of, dtype=np.intp), ids, positions, confidence),
+        bodies=assemble(
+            times, np.asarray(frame_of, dtype=np.intp), ids, positions, confidence, path
+        ),
         source=Source(
             path=str(path),
             format="k4abt_json",
@@ -331,7 +352,7 @@ def read_k4abt_csv(data: bytes, path: str) -> Recording:
         r = int(back[0]) + 1
         raise RecordingFormatError(
             path,
-            f"time goes backwards ({stamps_us[r - 1]:.0f} µs then {stamps_us[r]:.0f} µs); "
+            f"time goes backwards ({num(stamps_us[r - 1])} µs then {num(stamps_us[r])} µs); "
             "expected rows sorted by timestamp",
             line=r + 2,
             field="timestamp",
@@ -341,7 +362,7 @@ def read_k4abt_csv(data: bytes, path: str) -> Recording:
     if bad.size:
         raise RecordingFormatError(
             path,
-            f"expected a whole-number body index, got {body_idx[bad[0]]!r}",
+            f"expected a whole-number body index, got {num(body_idx[bad[0]])}",
             line=int(bad[0]) + 2,
             field="body_idx",
         )
@@ -351,7 +372,7 @@ def read_k4abt_csv(data: bytes, path: str) -> Recording:
         r, j = np.unravel_index(int(np.argmax(bad_c)), bad_c.shape)
         raise RecordingFormatError(
             path,
-            f"confidence {conf_raw[r, j]!r}; expected 0, 1, 2 or 3",
+            f"confidence {num(conf_raw[r, j])}; expected 0, 1, 2 or 3",
             line=int(r) + 2,
             field=f"{AZURE_JOINTS[j]} (c)",
         )
@@ -361,7 +382,8 @@ def read_k4abt_csv(data: bytes, path: str) -> Recording:
         r, j, a = np.unravel_index(int(np.argmax(bad_p)), bad_p.shape)
         raise RecordingFormatError(
             path,
-            f"{xyz[r, j, a]!r} mm; expected a finite coordinate within ±{MAX_ABS_COORD_M:g} m",
+            f"{'xyz'[a]} = {num(xyz[r, j, a])} mm; expected a finite coordinate within "
+            f"±{MAX_ABS_COORD_M:g} m",
             line=int(r) + 2,
             field=f"{AZURE_JOINTS[j]} ({'xyz'[a]})",
         )
@@ -369,6 +391,13 @@ def read_k4abt_csv(data: bytes, path: str) -> Recording:
     new_frame = np.concatenate(([True], step > 0))
     frame_index = np.cumsum(new_frame) - 1
     times = stamps_us[new_frame] / 1e6
+    check_times(
+        times,
+        path,
+        [(int(r) + 2, "timestamp") for r in np.flatnonzero(new_frame).tolist()],
+        scale=1e6,
+        unit="µs",
+    )
     ids = [str(int(v)) for v in body_idx]
     # A body twice at one time stamp: compare (frame, body) pairs.
     key = np.stack([frame_index.astype(np.int64), body_idx.astype(np.int64)], axis=1)
@@ -377,7 +406,7 @@ def read_k4abt_csv(data: bytes, path: str) -> Recording:
         dup = sorted(set(range(key.shape[0])) - set(first.tolist()))[0]
         raise RecordingFormatError(
             path,
-            f"body {ids[dup]} appears twice at time stamp {stamps_us[dup]:.0f} µs",
+            f"body {ids[dup]} appears twice at time stamp {num(stamps_us[dup])} µs",
             line=dup + 2,
             field="body_idx",
         )
@@ -385,7 +414,7 @@ def read_k4abt_csv(data: bytes, path: str) -> Recording:
     confidence = _CONFIDENCE[conf_raw[:, KINECT_FROM_AZURE].astype(np.intp)]
     return Recording(
         times=times,
-        bodies=assemble(times, frame_index, ids, positions, confidence),
+        bodies=assemble(times, frame_index, ids, positions, confidence, path),
         source=Source(
             path=str(path),
             format="k4abt_csv",
@@ -397,22 +426,21 @@ def read_k4abt_csv(data: bytes, path: str) -> Recording:
 
 def _csv_numbers(rows: list[str], width: int, header: list[str], path: str) -> np.ndarray:
     """``(R, width)`` float64 of the CSV rows, or an error naming line and column."""
-    tokens = ";".join(rows).split(";")
+    joined = ";".join(rows)
+    tokens = joined.split(";")
     try:
         flat = np.array(tokens, dtype=np.float64)
     except (ValueError, OverflowError):
         flat = None
-    if flat is not None:
+    if flat is not None and strict_ascii(joined):
         return flat.reshape(len(rows), width)
     for r, row in enumerate(rows):
         for c, token in enumerate(row.split(";")):
-            try:
-                float(token)
-            except ValueError:
+            if not is_number_token(token) or not strict_ascii(token):
                 raise RecordingFormatError(
                     path,
                     f"expected a number, got {token.strip()[:40]!r}",
                     line=r + 2,
                     field=header[c],
-                ) from None
+                )
     raise RecordingFormatError(path, "values could not be converted to numbers")

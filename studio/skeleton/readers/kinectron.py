@@ -30,7 +30,9 @@ from studio.skeleton.readers._common import (
     MAX_ABS_COORD_M,
     assemble,
     atomic_write,
+    check_times,
     check_writable,
+    num,
     observations,
 )
 from studio.skeleton.readers._json import describe, is_number, load_json
@@ -66,8 +68,9 @@ def read_kinectron(data: bytes, path: str) -> Recording:
     ------
     RecordingFormatError
         Naming the JSON field (``[12].joints[3].cameraX``) for a missing or non-numeric field,
-        a coordinate beyond 100 m, a joint count other than 25, time stamps that go backwards, or
-        one trackingId twice at one time stamp.
+        a coordinate beyond 100 m, a joint count other than 25, time stamps that go backwards,
+        distinct time stamps less than 1 ms apart or spanning more than 24 h, or one trackingId
+        twice at one time stamp.
     """
     records = load_json(data, path)
     if not isinstance(records, list):
@@ -138,12 +141,20 @@ def read_kinectron(data: bytes, path: str) -> Recording:
         k = int(back[0]) + 1
         raise RecordingFormatError(
             path,
-            f"time goes backwards ({stamps[k - 1]!r} ms then {stamps[k]!r} ms); expected "
+            f"time goes backwards ({num(stamps[k - 1])} ms then {num(stamps[k])} ms); expected "
             "non-decreasing record_timestamp",
             field=f"[{k}].record_timestamp",
         )
     frame_of_record = np.concatenate(([0], np.cumsum(step > 0)))
-    times = stamps[np.concatenate(([True], step > 0))] / 1000.0
+    first_record = np.flatnonzero(np.concatenate(([True], step > 0)))
+    times = stamps[first_record] / 1000.0
+    check_times(
+        times,
+        path,
+        [(None, f"[{k}].record_timestamp") for k in first_record.tolist()],
+        scale=1000.0,
+        unit="ms",
+    )
     frame_index = frame_of_record[np.asarray(used, dtype=np.intp)]
     seen: set[tuple[int, str]] = set()
     for a, pair in enumerate(zip(frame_index.tolist(), ids, strict=True)):
@@ -156,7 +167,7 @@ def read_kinectron(data: bytes, path: str) -> Recording:
         seen.add(pair)
 
     positions, confidence = _camera_points(records, used, path)
-    bodies = assemble(times, frame_index, ids, positions, confidence)
+    bodies = assemble(times, frame_index, ids, positions, confidence, path)
     metadata: dict[str, str] = {}
     first = records[used[0]] if used else records[0]
     start_ms = first.get("record_startime")

@@ -31,7 +31,13 @@ import numpy as np
 
 from studio.errors import RecordingFormatError, RecordingTooLargeError
 from studio.skeleton.model import N_JOINTS, BodyTrack, Confidence, Recording, Source
-from studio.skeleton.readers._common import MAX_ABS_COORD_M, atomic_write, check_writable
+from studio.skeleton.readers._common import (
+    MAX_ABS_COORD_M,
+    MAX_BODY_FRAMES,
+    atomic_write,
+    check_times,
+    check_writable,
+)
 from studio.skeleton.readers._json import describe
 
 FORMAT_NAME = "lfd-studio-recording"
@@ -201,6 +207,14 @@ def read_native(data: bytes, path: str, *, max_bytes: int = 256 * 2**20) -> Reco
         if not np.isfinite(times).all() or (np.diff(times) <= 0).any():
             raise RecordingFormatError(
                 path, "times must be finite and strictly increasing", field="times"
+            )
+        check_times(times, path, [(None, "times")] * n_frames)
+        if len(manifest["bodies"]) * n_frames > MAX_BODY_FRAMES:
+            raise RecordingTooLargeError(
+                path,
+                f"{len(manifest['bodies'])} bodies × {n_frames} frames is more than the "
+                f"{MAX_BODY_FRAMES} body-frames a recording may expand to",
+                field="bodies",
             )
         bodies = []
         seen: set[str] = set()

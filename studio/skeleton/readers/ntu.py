@@ -26,12 +26,16 @@ from studio.errors import DataError, RecordingFormatError
 from studio.skeleton.model import JOINT_NAMES, N_JOINTS, Confidence, Recording, Source
 from studio.skeleton.readers._common import (
     MAX_ABS_COORD_M,
+    MAX_SPAN_S,
     assemble,
     atomic_write,
     check_writable,
     decode_text,
     first_absurd,
+    is_number_token,
+    num,
     observations,
+    strict_ascii,
 )
 
 FRAME_RATE_HZ = 30.0
@@ -46,6 +50,8 @@ JOINT_FIELDS = (
 #: Lines a body occupies: its 10 fields, the joint count and 25 joint lines.
 _BODY_LINES = 2 + N_JOINTS
 _NAME_RE = re.compile(r"S(\d{3})C(\d{3})P(\d{3})R(\d{3})A(\d{3})")
+#: A count: ASCII digits only (``int`` would also take "+1", "1_0" and full-width digits).
+_COUNT_RE = re.compile(r"-?[0-9]{1,18}")
 
 
 def read_ntu(data: bytes, path: str) -> Recording:
@@ -83,17 +89,23 @@ def read_ntu(data: bytes, path: str) -> Recording:
         raise RecordingFormatError(path, "empty file; expected the frame count", line=1)
 
     def whole(i: int, what: str) -> int:
-        token = lines[i].strip()
-        try:
-            return int(token)
-        except ValueError:
+        token = lines[i].strip(" \t\r")
+        if not _COUNT_RE.fullmatch(token):
             raise RecordingFormatError(
                 path, f"expected {what} (a whole number), got {token[:40]!r}", line=i + 1
-            ) from None
+            )
+        return int(token)
 
     n_frames = whole(0, "the frame count")
     if n_frames <= 0:
         raise RecordingFormatError(path, f"frame count is {n_frames}; expected at least 1", line=1)
+    if (n_frames - 1) / FRAME_RATE_HZ > MAX_SPAN_S:
+        raise RecordingFormatError(
+            path,
+            f"frame count {n_frames} is {num((n_frames - 1) / FRAME_RATE_HZ / 3600, 4)} h at "
+            f"30 Hz; expected at most {num(MAX_SPAN_S / 3600)} h",
+            line=1,
+        )
     if n_frames > n - 1:
         # Every frame needs at least its body-count line: refuse before looping over a huge count.
         raise RecordingFormatError(
@@ -136,12 +148,10 @@ def read_ntu(data: bytes, path: str) -> Recording:
                     line=i + 1,
                 )
             for name, token in zip(BODY_FIELDS[1:], fields[1:], strict=True):
-                try:
-                    float(token)
-                except ValueError:
+                if not is_number_token(token):
                     raise RecordingFormatError(
                         path, f"expected a number, got {token[:40]!r}", line=i + 1, field=name
-                    ) from None
+                    )
             body_id = fields[0]
             if body_id in seen:
                 raise RecordingFormatError(
@@ -173,7 +183,7 @@ def read_ntu(data: bytes, path: str) -> Recording:
             j, axis = divmod(rest, 3)
             raise RecordingFormatError(
                 path,
-                f"joint {JOINT_NAMES[j]} {'xyz'[axis]} = {xyz.reshape(-1)[bad]!r} m; expected a "
+                f"joint {JOINT_NAMES[j]} {'xyz'[axis]} = {num(xyz.reshape(-1)[bad])} m; expected a "
                 f"finite coordinate within ±{MAX_ABS_COORD_M:g} m",
                 line=starts[k] + j + 1,
                 field="xyz"[axis],
@@ -184,7 +194,7 @@ def read_ntu(data: bytes, path: str) -> Recording:
             k, j = np.unravel_index(int(np.argmax(bad_state)), bad_state.shape)
             raise RecordingFormatError(
                 path,
-                f"joint {JOINT_NAMES[j]} trackingState is {state[k, j]!r}; expected 0, 1 or 2",
+                f"joint {JOINT_NAMES[j]} trackingState is {num(state[k, j])}; expected 0, 1 or 2",
                 line=starts[k] + int(j) + 1,
                 field="trackingState",
             )
@@ -194,7 +204,7 @@ def read_ntu(data: bytes, path: str) -> Recording:
     else:
         positions = np.empty((0, N_JOINTS, 3))
         confidence = np.empty((0, N_JOINTS), dtype=np.uint8)
-    bodies = assemble(times, np.asarray(frame_of, dtype=np.intp), ids, positions, confidence)
+    bodies = assemble(times, np.asarray(frame_of, dtype=np.intp), ids, positions, confidence, path)
 
     metadata: dict[str, str] = {"frame_rate_hz": "30"}
     match = _NAME_RE.search(Path(path).name)
@@ -221,10 +231,11 @@ def _joint_values(lines: list[str], starts: list[int], path: str) -> np.ndarray:
     On failure the slow path finds the first offending line so the message can name it.
     """
     joint_lines = [lines[s + j] for s in starts for j in range(N_JOINTS)]
-    tokens = " ".join(joint_lines).split()
+    joined = " ".join(joint_lines)
+    tokens = joined.split()
     n_fields = len(JOINT_FIELDS)
     values: np.ndarray | None = None
-    if len(tokens) == len(joint_lines) * n_fields:
+    if len(tokens) == len(joint_lines) * n_fields and strict_ascii(joined):
         try:
             values = np.array(tokens, dtype=np.float64)
         except (ValueError, OverflowError):
@@ -241,12 +252,17 @@ def _joint_values(lines: list[str], starts: list[int], path: str) -> np.ndarray:
                     line=lineno,
                 )
             for name, token in zip(JOINT_FIELDS, row, strict=True):
-                try:
-                    float(token)
-                except ValueError:
+                if not is_number_token(token):
                     raise RecordingFormatError(
                         path, f"expected a number, got {token[:40]!r}", line=lineno, field=name
-                    ) from None
+                    )
+            if not strict_ascii(line):
+                raise RecordingFormatError(
+                    path,
+                    "a character other than ASCII digits, signs, '.', 'e' and white space in "
+                    "a joint line",
+                    line=lineno,
+                )
         raise RecordingFormatError(path, "joint values could not be converted to numbers")
     return values.reshape(len(starts), N_JOINTS, n_fields)
 

@@ -56,6 +56,7 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
         body=args.body,
         sensor_height_m=args.sensor_height,
         tilt_deg=args.tilt,
+        bvh_unit=args.bvh_unit,
     )
     if args.json:
         _print_json(summary)
@@ -124,6 +125,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--body", help="the demonstrator's body id (default: largest motion)")
     p.add_argument("--sensor-height", type=float, help="sensor height in m, if the floor fit fails")
     p.add_argument("--tilt", type=float, help="sensor tilt in degrees, if the floor fit fails")
+    p.add_argument(
+        "--bvh-unit",
+        default="auto",
+        choices=("auto", "m", "cm", "mm", "inch"),
+        help="length unit of a BVH file (default: guessed from the figure's height)",
+    )
     p.set_defaults(func=_cmd_inspect)
 
     p = sub.add_parser("track", help="track a path (CSV of x,y in m) with the BIT-6NAZA MPC")

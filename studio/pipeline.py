@@ -525,10 +525,11 @@ def inspect_file(
     body: str | None = None,
     sensor_height_m: float | None = None,
     tilt_deg: float | None = None,
+    bvh_unit: str = "auto",
 ) -> dict[str, Any]:
     """``studio inspect``: the summary of one recording (keys in ``skeleton.INSPECT_KEYS``)."""
     return skeleton.inspect_recording(
-        path, body=body, sensor_height_m=sensor_height_m, tilt_deg=tilt_deg
+        path, body=body, sensor_height_m=sensor_height_m, tilt_deg=tilt_deg, bvh_unit=bvh_unit
     )
 
 

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from studio.cli import build_parser, main
 
@@ -120,3 +121,19 @@ def test_track_warns_when_the_path_is_tighter_than_the_robot_can_turn(tmp_path) 
     assert summary["reference_departure_m"] > 0.01
     warning = out.stderr.strip().splitlines()
     assert len(warning) == 1 and "warning" in warning[0] and "corner.csv" in warning[0]
+
+
+def test_bvh_unit_option_scales_the_walk() -> None:
+    bvh = (
+        Path(__file__).resolve().parents[1]
+        / "sessions/real/pymo_AV_8Walk_Meredith_HVHA_Rep1.bvh.gz"
+    )
+    lengths = {}
+    for unit in ("auto", "inch", "cm"):
+        out = _studio("inspect", str(bvh), "--bvh-unit", unit, "--json")
+        assert out.returncode == 0, out.stderr
+        lengths[unit] = json.loads(out.stdout)["ground_track"]["length_m"]
+    assert lengths["auto"] == pytest.approx(lengths["inch"])  # the sample is in inches
+    # (cleaning thresholds are in metres, so the scaling is not exact to the last digit)
+    assert lengths["cm"] == pytest.approx(lengths["inch"] / 2.54, rel=1e-3)
+    assert 14.0 < lengths["inch"] < 16.0  # PyMO's walk: about 590 inches of root path

@@ -89,8 +89,11 @@ def inspect_recording(
     body: str | None = None,
     sensor_height_m: float | None = None,
     tilt_deg: float | None = None,
+    bvh_unit: str = "auto",
 ) -> dict[str, object]:
     """Read, clean and analyse a recording file; a JSON-ready summary.
+
+    ``bvh_unit`` (``"auto"``, ``"m"``, ``"cm"``, ``"mm"``, ``"inch"``) applies to BVH files only.
 
     Keys (exactly :data:`INSPECT_KEYS`): ``format``, ``frames``, ``duration_s``, ``rate_hz``
     (median frame rate of the file), ``bodies`` (``[{id, frames}]``), ``joints`` (25),
@@ -109,7 +112,7 @@ def inspect_recording(
     """
     from studio.skeleton.readers import read_recording
 
-    recording = read_recording(path)
+    recording = read_recording(path, bvh_unit=bvh_unit)
     analysis = analyse_recording(
         recording, body=body, sensor_height_m=sensor_height_m, tilt_deg=tilt_deg
     )

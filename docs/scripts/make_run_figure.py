@@ -56,11 +56,12 @@ def main() -> None:
         ax = axes[1, col]
         ax.plot(run.t, run.lateral * 100, color="tab:red", lw=1)
         ax.set_xlabel("t [s]")
-        ax.set_ylabel("lateral error [cm]")
+        ax.set_ylabel("lateral error to the\nreference [cm]")
         s = run.summary()
         ax.set_title(
             f"field scenario: max {s['max_lateral_m'] * 100:.2f} cm, "
-            f"heading max {s['max_heading_deg']:.2f}° after 2 s",
+            f"heading max {s['max_heading_deg']:.2f}° after 2 s; robot within "
+            f"{s['max_from_path_m'] * 100:.2f} cm of the learned path",
             fontsize=9,
         )
         ax.grid(alpha=0.3)

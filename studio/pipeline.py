@@ -127,7 +127,7 @@ class Plan:
 
     @property
     def length_m(self) -> float:
-        return float(np.linalg.norm(np.diff(self.path, axis=0), axis=1).sum())
+        return skeleton.polyline_length(self.path)
 
 
 @dataclass(frozen=True)
@@ -392,7 +392,7 @@ class Pipeline:
                 {
                     "start_s": float(t[0]),
                     "end_s": float(t[-1]),
-                    "length_m": float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum()),
+                    "length_m": skeleton.polyline_length(xy),
                 }
                 for t, xy in demos.tracks
             ],

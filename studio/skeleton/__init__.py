@@ -50,7 +50,7 @@ from studio.skeleton.segment import (
     segment_take,
     split_demonstrations,
 )
-from studio.skeleton.track import GroundTrack, WorkspaceTransform, ground_track
+from studio.skeleton.track import GroundTrack, WorkspaceTransform, ground_track, polyline_length
 
 __all__ = [
     "ACTIVITIES",
@@ -91,6 +91,7 @@ __all__ = [
     "ground_track",
     "inspect_recording",
     "parse_recording",
+    "polyline_length",
     "read_recording",
     "segment_take",
     "split_demonstrations",

@@ -567,7 +567,7 @@ def resample_joints(
     return Resampled(out_t, out, gap, long_gap, nearest)
 
 
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+def true_runs(mask: np.ndarray) -> list[tuple[int, int]]:
     """Half-open ``[start, stop)`` runs of True in a 1-D bool array."""
     padded = np.concatenate(([False], mask, [False]))
     edges = np.flatnonzero(np.diff(padded.astype(np.int8)))
@@ -603,7 +603,7 @@ def savgol_runs(positions: np.ndarray, *, window: int, polyorder: int = 2) -> np
     out = positions.copy()
     finite = np.isfinite(positions).all(axis=2)
     for j in range(positions.shape[1]):
-        for a, b in _runs(finite[:, j]):
+        for a, b in true_runs(finite[:, j]):
             n = b - a
             w = min(window, n if n % 2 else n - 1)
             if w <= polyorder:
@@ -615,7 +615,7 @@ def savgol_runs(positions: np.ndarray, *, window: int, polyorder: int = 2) -> np
 def _long_gaps(times: np.ndarray, long_gap: np.ndarray) -> tuple[LongGap, ...]:
     gaps = []
     for j in range(long_gap.shape[1]):
-        for a, b in _runs(long_gap[:, j]):
+        for a, b in true_runs(long_gap[:, j]):
             gaps.append(LongGap(JOINT_NAMES[j], float(times[a]), float(times[b - 1])))
     gaps.sort(key=lambda g: (g.start_s, g.joint))
     return tuple(gaps)

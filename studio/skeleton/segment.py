@@ -38,11 +38,11 @@ import numpy as np
 from scipy.ndimage import uniform_filter1d
 
 from studio.errors import ConfigError, DataError
-from studio.skeleton.clean import CleaningReport, CleanOptions, Skeleton, _runs, clean_recording
+from studio.skeleton.clean import CleaningReport, CleanOptions, Skeleton, clean_recording, true_runs
 from studio.skeleton.cog import Sex
 from studio.skeleton.floor import FloorFit, FloorOptions, fit_floor
 from studio.skeleton.model import JOINT_INDEX, Recording
-from studio.skeleton.track import GroundTrack, ground_track
+from studio.skeleton.track import GroundTrack, ground_track, polyline_length
 
 Activity = Literal["walking", "standing", "turning", "absent"]
 #: Walks that end closer than this to where they started (m) are loops: neither way, so kept.
@@ -255,7 +255,7 @@ def label_frames(
     }
     labels = _absorb_short(labels, min_len)
     # Extend walks over their ramps: slow frames next to a walk still belong to it.
-    for a, b in _runs(labels == "walking"):
+    for a, b in true_runs(labels == "walking"):
         i = a - 1
         while i >= 0 and labels[i] == "standing" and speed[i] > opts.rest_m_s:
             labels[i] = "walking"
@@ -278,9 +278,9 @@ def segments_from_labels(
     opts = options or SegmentOptions()
     lab = labels.copy()
     if track is not None:
-        for a, b in _runs(lab == "walking"):
+        for a, b in true_runs(lab == "walking"):
             xy = track.xy[a:b]
-            dist = float(np.nansum(np.linalg.norm(np.diff(xy, axis=0), axis=1)))
+            dist = polyline_length(xy)
             steps = (
                 count_steps(features.foot_lead[a:b], hysteresis_m=opts.step_hysteresis_m)
                 if features
@@ -295,7 +295,7 @@ def segments_from_labels(
             dist, steps = 0.0, 0
             if track is not None:
                 xy = track.xy[start:i]
-                dist = float(np.nansum(np.linalg.norm(np.diff(xy, axis=0), axis=1)))
+                dist = polyline_length(xy)
             if features is not None:
                 steps = count_steps(
                     features.foot_lead[start:i], hysteresis_m=opts.step_hysteresis_m
@@ -340,9 +340,7 @@ def split_demonstrations(
                     f"demonstration {k}: ({a}, {b}) s outside the recording {t0:.2f}..{t1:.2f} s"
                 )
             _, xy = track.between(a, b)
-            dist = (
-                float(np.sum(np.linalg.norm(np.diff(xy, axis=0), axis=1))) if len(xy) > 1 else 0.0
-            )
+            dist = polyline_length(xy)
             out.append(Segment(float(a), float(b), "walking", dist))
         return tuple(out)
     walks = [s for s in segments if s.activity == "walking"]

@@ -44,8 +44,7 @@ class GroundTrack:
     @property
     def length_m(self) -> float:
         """Path length: ``Σ |xy_{k+1} - xy_k|`` over consecutive valid frames (m)."""
-        step = np.linalg.norm(np.diff(self.xy, axis=0), axis=1)
-        return float(np.nansum(step))
+        return polyline_length(self.xy)
 
     @property
     def bbox_m(self) -> tuple[float, float, float, float]:
@@ -60,6 +59,11 @@ class GroundTrack:
         """``(times (n,), xy (n, 2))`` of the valid frames with ``start_s <= t <= end_s``."""
         sel = (self.times >= start_s - 1e-9) & (self.times <= end_s + 1e-9) & self.valid
         return self.times[sel].copy(), self.xy[sel].copy()
+
+
+def polyline_length(xy: np.ndarray) -> float:
+    """``Σ |p_{k+1} - p_k|`` of points ``(N, D)`` (m); steps touching a NaN point count 0."""
+    return float(np.nansum(np.linalg.norm(np.diff(xy, axis=0), axis=1)))
 
 
 def ground_track(

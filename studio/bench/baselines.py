@@ -29,7 +29,7 @@ import scipy.sparse as sp
 from studio.control.metrics import lateral_to_path
 from studio.control.mpc import SolveInfo
 from studio.control.reference import Reference
-from studio.robot.bit6naza import Bit6NazaParams
+from studio.robot.contract import MobileRobot
 
 
 class _NoEstimate:
@@ -44,7 +44,7 @@ class _Base:
     which = "gentle"
     d_hat = 0.0
 
-    def __init__(self, robot: Bit6NazaParams, reference: Reference) -> None:
+    def __init__(self, robot: MobileRobot, reference: Reference) -> None:
         self.robot = robot
         self.ref = reference
         self.est = _NoEstimate()
@@ -121,7 +121,7 @@ class RebuiltMPC(_Base):
 
     def __init__(
         self,
-        robot: Bit6NazaParams,
+        robot: MobileRobot,
         reference: Reference,
         *,
         horizon: int = 25,
@@ -239,7 +239,7 @@ class LQRTracker(_Base):
 
     def __init__(
         self,
-        robot: Bit6NazaParams,
+        robot: MobileRobot,
         reference: Reference,
         *,
         q: tuple[float, float, float] = (2e4, 2e5, 2e4),
@@ -275,7 +275,7 @@ class PurePursuit(_Base):
     name = "pure_pursuit"
 
     def __init__(
-        self, robot: Bit6NazaParams, reference: Reference, *, lookahead_m: float = 0.3
+        self, robot: MobileRobot, reference: Reference, *, lookahead_m: float = 0.3
     ) -> None:
         super().__init__(robot, reference)
         self.Ld = lookahead_m

@@ -1,4 +1,8 @@
-"""Tracking control of the BIT-6NAZA: reference, LTV-MPC, estimator, compensators, simulation.
+"""Tracking control of a mobile robot: reference, LTV-MPC, estimator, compensators, simulation.
+
+The robot is a :class:`studio.robot.contract.MobileRobot` (``track(..., robot=...)``); the
+BIT-6NAZA of the paper below when none is given (``default_robot()``, the one place here that
+names it).
 
 The controller follows the mobile-robot paper: J. Li, J. Wang, S. Wang and C. Yang,
 "Human–robot skill transmission for mobile robot via learning by demonstration", Neural
@@ -14,6 +18,7 @@ Public surface::
     find_cusps(path_xy) -> [(s, x, y)]             where a path reverses on itself
     track(path_xy, *, scenario, compensator, offset_start, seed, ...) -> TrackResult
     track_steps(path_xy, *, ..., chunk_steps=50, cancel=None) -> Iterator[TrackProgress]
+    default_robot() -> MobileRobot                 the robot driven when none is given
     compensator_names(), make_compensator(name, **opts)      the compensators/ registry
     scenario_names(), get_scenario(name)                     the scenario registry
 
@@ -30,7 +35,7 @@ from studio.control.compensators import (
 )
 from studio.control.mpc import LagMPC, MPCConfig, Weights
 from studio.control.pathio import load_path_csv
-from studio.control.plant import Plant
+from studio.control.plant import DEFAULT_ROBOT, Plant, default_robot
 from studio.control.reference import (
     Departure,
     Reference,
@@ -57,6 +62,7 @@ COMPENSATORS: tuple[str, ...] = compensator_names()
 
 __all__ = [
     "COMPENSATORS",
+    "DEFAULT_ROBOT",
     "PROGRESS_KEYS",
     "SCENARIOS",
     "CompObs",
@@ -76,6 +82,7 @@ __all__ = [
     "c_shape_path",
     "compensator_names",
     "curvature_limits",
+    "default_robot",
     "find_cusps",
     "get_scenario",
     "load_path_csv",

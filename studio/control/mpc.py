@@ -63,7 +63,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from studio.errors import ConfigError
-from studio.robot.bit6naza import Bit6NazaParams
+from studio.robot.contract import MobileRobot
 
 try:  # DAQP is optional: OSQP is the fallback solver
     import daqp as _daqp
@@ -255,12 +255,12 @@ class LagMPC:
     Parameters
     ----------
     robot
-        Limits and turning model.
+        The robot (:class:`~studio.robot.contract.MobileRobot`): limits and turning model.
     config
         Horizons, weights, solver.
     """
 
-    def __init__(self, robot: Bit6NazaParams, config: MPCConfig) -> None:
+    def __init__(self, robot: MobileRobot, config: MPCConfig) -> None:
         self.robot = robot
         self.cfg = config
         if abs(config.dt - robot.control_period_s) > 1e-12:

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from studio.errors import PathFileError
+from studio.robot.contract import MobileRobot
 
 #: Refuse files larger than this (a path of 1 mm steps over 1 km is about 20 MB).
 MAX_BYTES = 50_000_000
@@ -240,9 +241,13 @@ def path_facts(path_xy: np.ndarray, speed_m_s: float) -> dict[str, object]:
     }
 
 
-def robot_radii() -> dict[str, float]:
-    """The BIT-6NAZA's tightest turning radii [m] (its steering box), for messages."""
-    from studio.robot.bit6naza import load_bit6naza
+def robot_radii(robot: MobileRobot | None = None) -> dict[str, float]:
+    """A mobile robot's tightest turning radii [m] (its steering box), for messages.
 
-    left, right = load_bit6naza().min_turn_radius()
+    ``robot``: any :class:`~studio.robot.contract.MobileRobot`; the default robot (the
+    BIT-6NAZA, :func:`~studio.control.plant.default_robot`) when None.
+    """
+    from studio.control.plant import default_robot
+
+    left, right = (robot if robot is not None else default_robot()).min_turn_radius()
     return {"min_radius_left_m": float(left), "min_radius_right_m": float(right)}

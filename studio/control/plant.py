@@ -1,9 +1,13 @@
-"""The simulated BIT-6NAZA, driven by a :class:`~studio.control.scenarios.Scenario`.
+"""The simulated mobile robot, driven by a :class:`~studio.control.scenarios.Scenario`.
 
-The plant is the kinematic model of :mod:`studio.robot.bit6naza` (ẋ = v cos φ, ẏ = v sin φ,
-φ̇ = ω, Li et al. 2021 eq. 35; ω = v κ(δ), eq. 28) with first-order actuators, integrated with
-RK4 at the control period T. All randomness is drawn up front from
-``numpy.random.default_rng(seed)``, so a scenario and a seed fix the run bit for bit.
+The plant is the kinematic model of a :class:`~studio.robot.contract.MobileRobot` (ẋ = v cos φ,
+ẏ = v sin φ, φ̇ = ω, Li et al. 2021 eq. 35; ω = v κ(δ), eq. 28, κ the robot's
+``curvature_from_steer``) with first-order actuators, integrated with RK4 at the control period
+T. All randomness is drawn up front from ``numpy.random.default_rng(seed)``, so a scenario and
+a seed fix the run bit for bit.
+
+:func:`default_robot` is the one place in ``control/`` that names a robot: the BIT-6NAZA of the
+mobile-robot paper, driven when a caller gives none.
 """
 
 from __future__ import annotations
@@ -13,9 +17,27 @@ import math
 import numpy as np
 
 from studio.control.scenarios import Scenario, get_scenario
-from studio.robot.bit6naza import Bit6NazaParams
+from studio.errors import ConfigError
+from studio.robot.contract import MobileRobot, load_robot
 
-__all__ = ["Plant", "Scenario", "get_scenario"]
+__all__ = ["DEFAULT_ROBOT", "Plant", "Scenario", "default_robot", "get_scenario"]
+
+#: The robot ``control/`` drives when a caller gives none (a name of ``studio.robot.robots()``).
+DEFAULT_ROBOT = "bit6naza"
+
+
+def default_robot() -> MobileRobot:
+    """The :data:`DEFAULT_ROBOT`'s shipped description (read on every call, as before).
+
+    Raises
+    ------
+    ConfigError
+        The registered robot of that name is not a mobile robot.
+    """
+    robot = load_robot(DEFAULT_ROBOT)
+    if not isinstance(robot, MobileRobot):
+        raise ConfigError(f"the default robot {DEFAULT_ROBOT!r} is not a mobile robot")
+    return robot
 
 
 class Plant:
@@ -24,7 +46,7 @@ class Plant:
     Parameters
     ----------
     robot
-        Turning model.
+        Turning model: its ``curvature_from_steer`` κ(δ).
     scenario
         Lag, gain, slip, disturbance, sensor noise.
     n_steps
@@ -37,7 +59,7 @@ class Plant:
 
     def __init__(
         self,
-        robot: Bit6NazaParams,
+        robot: MobileRobot,
         scenario: Scenario,
         *,
         n_steps: int,
@@ -57,8 +79,7 @@ class Plant:
         #: The heading-rate disturbance the last :meth:`step` applied at its start [rad/s]:
         #: d(t) times the low-speed fade at the actual speed (the white yaw slip excluded).
         self.d_applied = 0.0
-        self._L = robot.wheelbase_m
-        self._W = robot.track_m
+        self._kappa = robot.curvature_from_steer
 
     def reset(self, pose: tuple[float, float, float], v: float, delta: float) -> None:
         """Place the robot at ``pose`` with actuators at (v, δ)."""
@@ -76,8 +97,9 @@ class Plant:
     def step(self, k: int, t: float, v_cmd: float, delta_cmd: float) -> None:
         """Integrate one period [t, t + T] with RK4 under the commands (held).
 
-        The state derivative is written out inline (no per-stage function calls or tuples):
-        this loop runs 2,000 times per simulated 20 s and is a third of the simulation's cost.
+        The state derivative is written out inline (no per-stage function calls or tuples but
+        the robot's κ(δ)): this loop runs 2,000 times per simulated 20 s and is a third of the
+        simulation's cost.
         """
         T = self.dt
         sc = self.sc
@@ -88,8 +110,8 @@ class Plant:
         gain = sc.speed_gain * (1.0 + float(self.n_speed[k]))
         wn = float(self.n_yaw[k]) + sc.dist_bias
         amp, fr = sc.dist_amp, sc.dist_freq_rad_s
-        W, L = self._W, self._L
-        sin, cos, tan, copysign = math.sin, math.cos, math.tan, math.copysign
+        kappa_of = self._kappa
+        sin, cos = math.sin, math.cos
         inv_tau = 1.0 / tau if tau > 0 else 0.0
         inv_vf = 1.0 / sc.dist_full_speed_mps if sc.dist_full_speed_mps > 0 else 0.0
         d_mid = amp * sin(fr * (t + 0.5 * T))
@@ -104,8 +126,7 @@ class Plant:
             vi = va + c * kv
             di = da + c * kd
             v = gain * vi
-            ta = tan(abs(di))
-            kap = copysign(2.0 * ta / (W * ta + L), di)
+            kap = kappa_of(di)
             kx = v * cos(pi_)
             ky = v * sin(pi_)
             fade = min(abs(v) * inv_vf, 1.0) if inv_vf else 1.0

@@ -1,4 +1,7 @@
-"""A closed-loop run of the BIT-6NAZA, whole (:func:`track`) or stepped (:func:`track_steps`).
+"""A closed-loop run of a mobile robot, whole (:func:`track`) or stepped (:func:`track_steps`).
+
+The robot is any :class:`~studio.robot.contract.MobileRobot` (``robot=``); the BIT-6NAZA of the
+mobile-robot paper when none is given (:func:`~studio.control.plant.default_robot`).
 
 :func:`track_steps` sets the run up (reference, compensator and, for one that learns from a
 previous run, that run; the controller and the plant) when it is called, then yields a
@@ -41,15 +44,15 @@ from studio.control.metrics import (
     wrap,
 )
 from studio.control.mpc import MPCConfig
-from studio.control.plant import Plant
+from studio.control.plant import Plant, default_robot
 from studio.control.reference import Departure, Reference, make_reference, resample_path
 from studio.control.scenarios import Scenario, get_scenario
 from studio.control.tracker import MPCTracker, Schedule
 from studio.errors import ConfigError, ControlError, RunCancelled
-from studio.robot.bit6naza import Bit6NazaParams, load_bit6naza
+from studio.robot.contract import MobileRobot, missing_members
 
 #: A controller other than ours (the benchmark's baselines): ``(robot, reference) -> tracker``.
-ControllerFactory = Callable[[Bit6NazaParams, Reference], object]
+ControllerFactory = Callable[[MobileRobot, Reference], object]
 
 #: What ``cancel`` may be: an event (set = stop) or a function (returns True = stop).
 Cancel = threading.Event | Callable[[], bool]
@@ -111,7 +114,7 @@ class TrackResult:
     offset_start
         Whether the run started off the path.
     limits
-        The robot (for the limit checks).
+        The robot (:class:`~studio.robot.contract.MobileRobot`, for the limit checks).
     extra
         ``v0``, ``delta0`` (initial actuators), ``raw_violations`` (baselines), ``fallbacks``,
         ``setup_s`` (building the QPs and filter gains before the loop [s], not in ``wall_s``),
@@ -152,7 +155,7 @@ class TrackResult:
     scenario: str
     compensator: str
     offset_start: bool
-    limits: Bit6NazaParams
+    limits: MobileRobot
     extra: dict[str, float] = field(default_factory=dict)
     from_path: np.ndarray = field(default_factory=lambda: np.zeros(0))
     departures: tuple[Departure, ...] = ()
@@ -314,13 +317,15 @@ def _estimator_for(sc: Scenario) -> EstimatorConfig:
     )
 
 
-def _mpc_for(sc: Scenario, base: MPCConfig | None) -> MPCConfig:
+def _mpc_for(sc: Scenario, base: MPCConfig | None, dt: float | None = None) -> MPCConfig:
     """The MPC configuration: ``base``, with the scenario's actuator lag unless it sets one.
 
     The lag is a measured property of the actuators (a step response), so the model has it;
-    a caller's ``MPCConfig(actuator_tau=...)`` (0 included) overrides it.
+    a caller's ``MPCConfig(actuator_tau=...)`` (0 included) overrides it. Without ``base`` the
+    MPC runs at the robot's control period ``dt`` [s] when given (a ``base`` with another
+    period is refused by :class:`~studio.control.mpc.LagMPC`).
     """
-    cfg = base or MPCConfig()
+    cfg = base or (MPCConfig() if dt is None else MPCConfig(dt=dt))
     return replace(cfg, actuator_tau=sc.actuator_tau) if cfg.actuator_tau is None else cfg
 
 
@@ -511,7 +516,7 @@ def train_compensator(
     scenario: str | Scenario = "nominal",
     seed: int = 0,
     speed: float = 0.4,
-    robot: Bit6NazaParams | None = None,
+    robot: MobileRobot | None = None,
     reference: Reference | None = None,
     cancel: Cancel | None = None,
 ) -> float | None:
@@ -542,7 +547,7 @@ def train_compensator(
         cancel=cancel,
     ):
         pass
-    dt = reference.dt if reference is not None else (robot or load_bit6naza()).control_period_s
+    dt = reference.dt if reference is not None else (robot or default_robot()).control_period_s
     run = TrainingRun(np.asarray(rec.residual), np.asarray(rec.d_hat), dt, seed)
     return float(comp.fit_run(run))  # type: ignore[attr-defined]
 
@@ -569,7 +574,7 @@ def track_steps(
     seed: int = 0,
     duration_s: float | None = None,
     speed: float = 0.4,
-    robot: Bit6NazaParams | None = None,
+    robot: MobileRobot | None = None,
     mpc_config: MPCConfig | None = None,
     estimator_config: EstimatorConfig | None = None,
     schedule: Schedule | None = DEFAULT_SCHEDULE,
@@ -583,7 +588,7 @@ def track_steps(
     disturbance_rad_s: float | None = None,
     widen: bool = False,
 ) -> Iterator[TrackProgress]:
-    """Track a floor path with the BIT-6NAZA MPC in a simulated scenario, chunk by chunk.
+    """Track a floor path with a mobile robot's MPC in a simulated scenario, chunk by chunk.
 
     Everything before the loop happens in this call (so a bad argument raises here, not at the
     first ``next``): the reference, the compensator, its previous run if it learns from one,
@@ -610,8 +615,10 @@ def track_steps(
     speed
         Cruise speed [m/s].
     robot, mpc_config, estimator_config, schedule
-        Override the defaults (robot description, MPC, filter noise model, weight scheduling).
-        An ``mpc_config`` without ``actuator_tau`` gets the scenario's lag.
+        Override the defaults (the robot: any :class:`~studio.robot.contract.MobileRobot`,
+        the BIT-6NAZA when None; MPC, filter noise model, weight scheduling). An
+        ``mpc_config`` without ``actuator_tau`` gets the scenario's lag; without one, the MPC
+        runs at the robot's control period.
     stop_at_end
         Decelerate to a stop at the path's end (else carry on straight).
     reference
@@ -648,7 +655,8 @@ def track_steps(
     Raises
     ------
     ConfigError
-        A bad speed, scenario, compensator, option, controller or ``chunk_steps``.
+        A bad robot (not a ``MobileRobot``), speed, scenario, compensator, option, controller
+        or ``chunk_steps``.
     ControlError
         The simulation diverged.
     RunCancelled
@@ -659,7 +667,13 @@ def track_steps(
     if not 0.0 <= curvature_reserve < 1.0:
         raise ConfigError(f"curvature_reserve must be in [0, 1), got {curvature_reserve}")
     cancelled = _cancel_test(cancel)
-    rb = robot or load_bit6naza()
+    rb = robot or default_robot()
+    if not isinstance(rb, MobileRobot):
+        raise ConfigError(
+            f"robot must be a mobile robot (studio.robot.contract.MobileRobot); "
+            f"{type(rb).__name__} lacks {', '.join(missing_members(rb, MobileRobot))}",
+            field="robot",
+        )
     sc = get_scenario(scenario) if isinstance(scenario, str) else scenario
     if not (0 < speed <= rb.speed_max_mps):
         raise ConfigError(f"speed must be in (0, {rb.speed_max_mps}] m/s, got {speed}")
@@ -701,7 +715,7 @@ def track_steps(
             cancel=cancel,
         )  # fmt: skip
     comp.reset()
-    mcfg = _mpc_for(sc, mpc_config)
+    mcfg = _mpc_for(sc, mpc_config, T)
     ecfg = estimator_config or _estimator_for(sc)
     ctrl: MPCTracker
     if controller == "mpc":
@@ -731,7 +745,7 @@ def _steps(
     plant: Plant,
     sc: Scenario,
     comp: Compensator,
-    rb: Bit6NazaParams,
+    rb: MobileRobot,
     offset_start: bool,
     controller: str | ControllerFactory,
     v_init: float,
@@ -797,7 +811,7 @@ def _result(
     ctrl: MPCTracker,
     sc: Scenario,
     comp: Compensator,
-    rb: Bit6NazaParams,
+    rb: MobileRobot,
     offset_start: bool,
     controller: str | ControllerFactory,
     v_init: float,
@@ -873,7 +887,7 @@ def track(
     seed: int = 0,
     duration_s: float | None = None,
     speed: float = 0.4,
-    robot: Bit6NazaParams | None = None,
+    robot: MobileRobot | None = None,
     mpc_config: MPCConfig | None = None,
     estimator_config: EstimatorConfig | None = None,
     schedule: Schedule | None = DEFAULT_SCHEDULE,
@@ -888,7 +902,7 @@ def track(
     disturbance_rad_s: float | None = None,
     widen: bool = False,
 ) -> TrackResult:
-    """Track a floor path with the BIT-6NAZA MPC in a simulated scenario, to the end.
+    """Track a floor path with a mobile robot's MPC in a simulated scenario, to the end.
 
     :func:`track_steps` consumed to its last item; the parameters are its own, plus
     ``on_progress``, called with every item (every ``chunk_steps`` steps, the last one carrying

@@ -12,7 +12,7 @@ from studio.control.compensators import Compensator, CompObs
 from studio.control.estimator import EstimatorConfig, PoseEstimator
 from studio.control.mpc import NU, NX, LagMPC, MPCConfig
 from studio.control.reference import Reference
-from studio.robot.bit6naza import Bit6NazaParams
+from studio.robot.contract import MobileRobot
 
 
 @dataclass(frozen=True)
@@ -55,7 +55,7 @@ class MPCTracker:
     Parameters
     ----------
     robot
-        Limits and turning model.
+        The robot (:class:`~studio.robot.contract.MobileRobot`): limits and turning model.
     reference
         The reference to follow.
     mpc_config
@@ -70,7 +70,7 @@ class MPCTracker:
 
     def __init__(
         self,
-        robot: Bit6NazaParams,
+        robot: MobileRobot,
         reference: Reference,
         *,
         mpc_config: MPCConfig,

@@ -56,8 +56,9 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, Literal
 
 import numpy as np
 
@@ -103,6 +104,10 @@ class Bit6NazaParams:
         |Δu2| per control step [rad per step].
     control_period_s
         T [s].
+    description
+        The description file it was read from (None when built in code); not compared.
+
+    It satisfies :class:`studio.robot.contract.MobileRobot` (name ``"bit6naza"``).
     """
 
     wheelbase_m: float = 0.50
@@ -120,6 +125,7 @@ class Bit6NazaParams:
     dspeed_max_mps: float = 0.03
     dsteer_max_rad: float = 0.07
     control_period_s: float = 0.01
+    description: Path | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         for name in ("wheelbase_m", "track_m", "wheel_radius_m", "control_period_s"):
@@ -131,6 +137,40 @@ class Bit6NazaParams:
             raise ConfigError("BIT-6NAZA steering limits must bracket 0 and stay within ±90°")
         if not (self.dspeed_max_mps > 0 and self.dsteer_max_rad > 0):
             raise ConfigError("BIT-6NAZA increment limits must be > 0")
+
+    # ------------------------------------------------------------------ the robot contract
+    @property
+    def name(self) -> str:
+        """Registry name (:func:`studio.robot.contract.load_robot`)."""
+        return "bit6naza"
+
+    @property
+    def kind(self) -> Literal["mobile"]:
+        """A mobile robot (:class:`studio.robot.contract.MobileRobot`)."""
+        return "mobile"
+
+    @property
+    def motion(self) -> Literal["floor_path"]:
+        """A learned skill becomes a floor path that ``control.track`` follows."""
+        return "floor_path"
+
+    def limits(self) -> dict[str, Any]:
+        """The command box, the per-step increments and the period, SI units in the keys."""
+        return {
+            "speed_min_mps": self.speed_min_mps,
+            "speed_max_mps": self.speed_max_mps,
+            "steer_min_rad": self.steer_min_rad,
+            "steer_max_rad": self.steer_max_rad,
+            "dspeed_max_mps": self.dspeed_max_mps,
+            "dsteer_max_rad": self.dsteer_max_rad,
+            "control_period_s": self.control_period_s,
+        }
+
+    def glb(self) -> bytes:
+        """The mesh of :func:`studio.robot.mesh.build_scene` (body box, six wheel nodes) as GLB."""
+        from studio.robot.mesh import build_scene  # trimesh is only needed for the mesh
+
+        return bytes(build_scene(self).export(file_type="glb"))
 
     # ------------------------------------------------------------------ wheel positions
     def wheel_positions(self) -> np.ndarray:
@@ -284,4 +324,5 @@ def load_bit6naza(path: str | Path | None = None) -> Bit6NazaParams:
         dspeed_max_mps=_value(lim, "dspeed_max_mps_per_step", str(p)),
         dsteer_max_rad=_value(lim, "dsteer_max_rad_per_step", str(p)),
         control_period_s=_value(lim, "control_period_s", str(p)),
+        description=p,
     )

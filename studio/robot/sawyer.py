@@ -30,6 +30,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, Literal
 
 import numpy as np
 
@@ -168,6 +169,10 @@ class SawyerModel:
         The named neutral pose, shape (7,).
     mesh_radius_m
         Primitive radius per link for the browser mesh (link name → m).
+    description
+        The description file it was read from (None when built in code); not compared.
+
+    It satisfies :class:`studio.robot.contract.ArmRobot` (name ``"sawyer"``).
     """
 
     joints: tuple[SawyerJoint, ...]
@@ -178,6 +183,7 @@ class SawyerModel:
     neutral: tuple[float, ...] = (0.0, -1.18, 0.0, 2.18, 0.0, 0.57, 3.3161)
     mesh_radius_m: dict[str, float] = field(default_factory=dict, compare=False)
     base_height_m: float = 0.24
+    description: Path | None = field(default=None, compare=False, repr=False)
     # derived arrays (set in __post_init__)
     _origins: np.ndarray = field(init=False, repr=False, compare=False)
     _lower: np.ndarray = field(init=False, repr=False, compare=False)
@@ -209,6 +215,38 @@ class SawyerModel:
         object.__setattr__(self, "_base", _origin(self.base_xyz, self.base_rpy))
         if not self.within_limits(np.asarray(self.neutral)):
             raise ConfigError("Sawyer neutral pose lies outside the joint limits")
+
+    # ------------------------------------------------------------------ the robot contract
+    @property
+    def name(self) -> str:
+        """Registry name (:func:`studio.robot.contract.load_robot`)."""
+        return "sawyer"
+
+    @property
+    def kind(self) -> Literal["arm"]:
+        """An arm (:class:`studio.robot.contract.ArmRobot`)."""
+        return "arm"
+
+    @property
+    def motion(self) -> Literal["joint_trajectory"]:
+        """A learned skill becomes a joint trajectory made feasible by :meth:`limit_trajectory`."""
+        return "joint_trajectory"
+
+    def limits(self) -> dict[str, Any]:
+        """Joint and velocity limits per joint, JSON-ready: ``joint_names``, ``lower_rad``,
+        ``upper_rad``, ``velocity_rad_s`` (lists in joint order)."""
+        return {
+            "joint_names": list(self.joint_names),
+            "lower_rad": [float(x) for x in self.lower],
+            "upper_rad": [float(x) for x in self.upper],
+            "velocity_rad_s": [float(x) for x in self.velocity_limits],
+        }
+
+    def glb(self) -> bytes:
+        """The primitive mesh of :func:`studio.robot.sawyer_mesh.glb_bytes` in the neutral pose."""
+        from studio.robot.sawyer_mesh import glb_bytes  # trimesh is only needed for the mesh
+
+        return bytes(glb_bytes(self))
 
     # ------------------------------------------------------------------ limits
     @property
@@ -671,6 +709,7 @@ def load_sawyer(path: str | Path | None = None) -> SawyerModel:
             neutral=neutral,
             mesh_radius_m=radii,
             base_height_m=base_h,
+            description=p,
         )
     except (KeyError, TypeError, ValueError) as exc:
         raise ConfigError(

@@ -223,29 +223,37 @@ def em_family_cases(
     both (on a shared machine scikit-learn's spinning OpenMP threads otherwise cost it 10–100×,
     which would flatter us); the ``retime`` cases of lowest ratio are then timed again with
     ``retime_repeat`` calls each, so that a worst case is not a burst of load on a shared machine.
-    Returns one dict per case: name, seed, K, N, D, ours_s, peer_s,
-    ratio (peer / ours), dll (our mean log-likelihood per sample minus the peer's, nats; negative
-    means the peer found a better optimum), iterations of each.
+    Returns one dict per case: name, seed, K, N, D, ours_s, peer_s, ratio (peer / ours, from the
+    fastest calls), ratio_median (from the median calls: noisier under load), retimed (one of the
+    ``retime`` cases), dll (our mean log-likelihood per sample
+    minus the peer's, nats; negative means the peer found a better optimum), iterations of each
+    (M-steps after the initial one; scikit-learn's ``n_iter_`` counts one more M-step for the same
+    path, it stops one step later), and the initialisation alone: ``init_s`` ours (k-means++,
+    Lloyd, the first M-step and E-step: ``max_iter=0``), ``peer_init_s`` the k-means that
+    scikit-learn's GaussianMixture runs (``KMeans(K, n_init=1, random_state=seed)``).
     """
     import time
     import warnings
 
+    from sklearn.cluster import KMeans
     from sklearn.exceptions import ConvergenceWarning
     from sklearn.mixture import GaussianMixture as SkMixture
     from threadpoolctl import threadpool_limits
 
     def timed(
         ours: Callable[[], object], peer: Callable[[], object], n: int
-    ) -> tuple[float, float]:
-        t_o, t_p = math.inf, math.inf
+    ) -> tuple[float, float, float]:
+        """Fastest time of each over ``n`` interleaved calls, and the ratio of the medians."""
+        t_o, t_p = [], []
         for _ in range(n):
             t0 = time.perf_counter()
             ours()
             t1 = time.perf_counter()
             peer()
             t2 = time.perf_counter()
-            t_o, t_p = min(t_o, t1 - t0), min(t_p, t2 - t1)
-        return t_o, t_p
+            t_o.append(t1 - t0)
+            t_p.append(t2 - t1)
+        return min(t_o), min(t_p), float(np.median(t_p) / np.median(t_o))
 
     cases, calls = [], []
     with threadpool_limits(1), warnings.catch_warnings():
@@ -266,8 +274,15 @@ def em_family_cases(
                         random_state=seed,
                     ).fit(X)
 
+                def ours_init(X: np.ndarray = X, k: int = k, seed: int = seed) -> object:
+                    return fit_gmm(X, k, tol=1e-4, reg=1e-6, max_iter=0, seed=seed)
+
+                def peer_init(X: np.ndarray = X, k: int = k, seed: int = seed) -> object:
+                    return KMeans(k, n_init=1, random_state=seed).fit(X)
+
                 m, sk = ours(), peer()
-                t_o, t_p = timed(ours, peer, repeat)
+                t_o, t_p, r_med = timed(ours, peer, repeat)
+                i_o, i_p, _ = timed(ours_init, peer_init, repeat)
                 calls.append((ours, peer))
                 cases.append(
                     {
@@ -279,14 +294,20 @@ def em_family_cases(
                         "ours_s": t_o,
                         "peer_s": t_p,
                         "ratio": t_p / t_o,
+                        "ratio_median": r_med,
+                        "retimed": False,
+                        "init_s": i_o,
+                        "peer_init_s": i_p,
                         "dll": m.log_likelihood(X) - float(sk.score(X)),  # type: ignore[attr-defined]
                         "iter_ours": m.n_iter,  # type: ignore[attr-defined]
                         "iter_peer": int(sk.n_iter_),  # type: ignore[attr-defined]
                     }
                 )
         for i in sorted(range(len(cases)), key=lambda i: cases[i]["ratio"])[:retime]:
-            t_o, t_p = timed(*calls[i], retime_repeat)
-            cases[i].update(ours_s=t_o, peer_s=t_p, ratio=t_p / t_o)
+            t_o, t_p, r_med = timed(*calls[i], retime_repeat)
+            cases[i].update(
+                ours_s=t_o, peer_s=t_p, ratio=t_p / t_o, ratio_median=r_med, retimed=True
+            )
     return cases
 
 
@@ -304,6 +325,7 @@ def _bench_em_family(quick: bool) -> list[BenchRow]:
     dll = np.array([c["dll"] for c in cases])
     worst = cases[int(np.argmin(ratios))]
     worst_ll = cases[int(np.argmin(dll))]
+    retimed = [c for c in cases if c["retimed"]] or cases
 
     def label(c: dict) -> str:
         return f"{c['name']} seed {c['seed']} K={c['K']}"
@@ -317,8 +339,12 @@ def _bench_em_family(quick: bool) -> list[BenchRow]:
             peer,
             worst["peer_s"],
             target,
-            f"M-steps ours {worst['iter_ours']} / peer {worst['iter_peer']}; median ratio "
-            f"{np.median(ratios):.1f}x, {np.mean(ratios >= 3):.0%} of cases >= 3x; one thread each",
+            f"M-steps ours {worst['iter_ours']} / peer {worst['iter_peer']}, init ours "
+            f"{worst['init_s'] * 1e3:.2f} ms / peer k-means {worst['peer_init_s'] * 1e3:.2f} ms; "
+            f"median ratio {np.median(ratios):.1f}x, {np.mean(ratios >= 3):.0%} of cases >= 3x; "
+            f"of the {len(retimed)} retimed (15 calls each) the worst ratio of "
+            f"median times {min(c['ratio_median'] for c in retimed):.1f}x; fastest of interleaved "
+            f"calls, one thread each",
         ),
         BenchRow(
             "EM",

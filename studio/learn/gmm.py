@@ -5,7 +5,7 @@ skill transmission for mobile robot via learning by demonstration", Neural Compu
 Applications (2021), doi:10.1007/s00521-021-06449-x (equation numbers are its own). Its eq. 9–13
 define the mixture (priors, means, covariances, the Gaussian density). The E- and M-steps are the
 standard EM from a k-means start, as in section 3.3 of the arm paper, Ogenyi, Ju and Liu, "An
-Intuitive Robot Learning from Human Demonstration" (venue not given in the seed notes). No
+Intuitive Robot Learning from Human Demonstration" (venue not given in the project's notes). No
 equation number of Li et al. 2021 is cited for the E- and M-step updates (they were labelled
 eq. 12 and 13 before, wrongly).
 
@@ -46,6 +46,8 @@ _VAR_FLOOR = 1e-10
 #: A component whose total responsibility falls below this many points is "empty" and restarted.
 _EMPTY = 1e-8
 _LLOYD_MAX_ITER = 100
+#: Responsibility exponents (log γ less the point's largest) are floored here; see fit_gmm.
+_EXP_FLOOR = -600.0
 #: Lloyd stops when the centres move less than this × the mean column variance (scikit-learn's).
 _LLOYD_TOL = 1e-4
 
@@ -351,31 +353,45 @@ def _kmeans_plus_plus(Z: FloatArray, K: int, n_starts: int, rng: np.random.Gener
     """
     N, D = Z.shape
     S = n_starts
-    n_trials = 2 + int(math.log(K))
+    T = 2 + int(math.log(K))
     z2 = np.einsum("nd,nd->n", Z, Z)
+    Zm = np.empty((D + 1, N))  # [−2 zᵀ; 1]: [c, ‖c‖²] · [−2z; 1] + ‖z‖² = ‖z − c‖²
+    np.multiply(Z.T, -2.0, out=Zm[:-1])
+    Zm[-1] = 1.0
     rows = np.arange(S)
     centres = np.empty((S, K, D))
     centres[:, 0] = Z[rng.integers(N, size=S)]
-    c0 = centres[:, 0]
-    d2 = np.maximum(z2[None, :] - 2.0 * c0 @ Z.T + np.einsum("sd,sd->s", c0, c0)[:, None], 0.0)
+    d2 = _sq_dist(centres[:, 0], Zm, z2)  # (S, N)
     offset = rows[:, None] * N
     for k in range(1, K):
         cum = np.cumsum(d2, axis=1)
-        pot = cum[:, -1]
-        if np.any(pot <= 0.0):
+        pot = cum[:, -1:]
+        if pot.min() <= 0.0:
             raise DataError(f"X has {k} distinct rows, fewer than n_components={K}")
         # one searchsorted for all starts: row s's normalised cumulative sum is shifted to [s, s+1]
-        flat = (cum / pot[:, None] + rows[:, None]).ravel()
-        u = rng.random((S, n_trials)) + rows[:, None]
-        cand = np.searchsorted(flat, u, side="right")
+        cum /= pot
+        cum += rows[:, None]
+        u = rng.random((S, T)) + rows[:, None]
+        cand = np.searchsorted(cum.ravel(), u, side="right")
         cand = np.clip(cand - offset, 0, N - 1)  # (S, T) row indices into Z
         C = Z[cand]  # (S, T, D)
-        dc = z2[None, None, :] - 2.0 * C @ Z.T + np.einsum("std,std->st", C, C)[:, :, None]
-        d2_cand = np.minimum(d2[:, None, :], np.maximum(dc, 0.0))  # (S, T, N)
+        d2_cand = _sq_dist(C.reshape(S * T, D), Zm, z2).reshape(S, T, N)
+        np.minimum(d2_cand, d2[:, None, :], out=d2_cand)
         best = np.argmin(d2_cand.sum(axis=2), axis=1)
         centres[:, k] = C[rows, best]
         d2 = d2_cand[rows, best]
     return centres
+
+
+def _sq_dist(C: FloatArray, Zm: FloatArray, z2: FloatArray) -> FloatArray:
+    """‖z_n − c_m‖² (M, N), clipped at 0 (rounding), by one product with ``Zm`` = [−2 zᵀ; 1]."""
+    M, D = C.shape
+    aug = np.empty((M, D + 1))
+    aug[:, :-1] = C
+    aug[:, -1] = np.einsum("md,md->m", C, C)
+    out = aug @ Zm
+    out += z2
+    return np.maximum(out, 0.0, out=out)
 
 
 def _lloyd(
@@ -383,62 +399,91 @@ def _lloyd(
 ) -> tuple[NDArray[np.intp], FloatArray]:
     """Lloyd's k-means from ``centres`` (S, K, D), all S starts side by side, to convergence.
 
-    Iteration stops when, for every start, the centres moved by at most ``thresh`` in total
-    squared distance (scikit-learn's rule, with 1e-4 × the mean column variance; an assignment
-    that no longer changes moves them by exactly 0), or after 100 iterations; the labels are
-    those of the final centres. An empty cluster takes the point its start serves worst, as in
+    A start stops when its centres moved by at most ``thresh`` in total squared distance
+    (scikit-learn's rule, with 1e-4 × the mean column variance; an assignment that no longer
+    changes moves them by exactly 0), or after 100 iterations; a stopped start leaves the batch,
+    so one slow start does not make the others pay for its iterations. The labels are those of
+    the final centres. An empty cluster takes the point its start serves worst, as in
     scikit-learn. Returns ``(labels (S, N), inertia (S,))``, the inertia being
     Σ_n ‖z_n − c_label(n)‖².
 
-    Each iteration is a handful of whole-array operations: the squared distances (less the common
-    ‖z‖²) come from one matrix product with [z, 1]; the assignment is the indicator
-    d2 == min_k d2 (a fast reduction, where argmin over a short axis is slow in numpy), which is
-    also the one-hot matrix whose product with [z, 1] gives the centroid sums and the counts. A
-    tie (a point equidistant to two centres) would count twice; it is detected and resolved by
-    argmin.
+    Each iteration is a handful of whole-array operations on the starts still running: the
+    squared distances (less the common ‖z‖²) come from one matrix product of [c, ‖c‖²] with
+    [−2z; 1]; the
+    assignment is the indicator d2 == min_k d2 (a fast reduction, where argmin over a short axis
+    is slow in numpy), which is also the one-hot matrix whose product with [z, 1] gives the
+    centroid sums and the counts. A tie (a point equidistant to two centres) would count twice,
+    which the counts show; it is resolved by argmin.
     """
     S, K, D = centres.shape
     N = Z.shape[0]
-    Z1 = np.hstack([Z, np.ones((N, 1))])  # (N, D + 1)
-    Z1t = np.ascontiguousarray(Z1.T)
+    Z1 = np.empty((N, D + 1))
+    Z1[:, :-1] = Z
+    Z1[:, -1] = 1.0
+    Zm = np.empty((D + 1, N))  # [−2 zᵀ; 1]: [c, ‖c‖²] · [−2z; 1] = ‖c‖² − 2 c·z
+    np.multiply(Z.T, -2.0, out=Zm[:-1])
+    Zm[-1] = 1.0
     z2 = np.einsum("nd,nd->n", Z, Z)
-    aug = np.empty((S, K, D + 1))
+    aug = np.empty((S, K, D + 1))  # the running starts' centres, each with its ‖c‖²
+    aug[:, :, :-1] = centres
+    run = np.arange(S)  # the starts still iterating
+    cur = aug
     for _ in range(_LLOYD_MAX_ITER):
-        d2, onehot = _assign(centres, Z1t, aug)
-        sums = onehot @ Z1  # (S, K, D + 1): centroid sums, then the counts
-        counts = sums[:, :, -1]
+        d2, onehot, sums = _assign(cur, Zm, Z1)
+        counts = sums[:, :, -1:]
         if counts.min() == 0.0:
-            onehot = _fill_empty(d2 + z2, onehot, counts)
+            onehot = _fill_empty(d2 + z2, onehot, counts[:, :, 0])
             sums = onehot @ Z1
-            counts = sums[:, :, -1]
-        moved = sums[:, :, :-1] / np.maximum(counts, 1.0)[:, :, None]
-        if counts.min() == 0.0:
-            # a cluster can still be empty when duplicates leave fewer distinct points than K:
-            # it keeps its centre
-            moved = np.where(counts[:, :, None] > 0, moved, centres)
-        moved -= centres
-        shift = np.einsum("skd,skd->s", moved, moved)
-        moved += centres
-        centres = moved
-        if shift.max() <= thresh:
+            counts = sums[:, :, -1:]
+            if counts.min() == 0.0:
+                # a cluster can still be empty when duplicates leave fewer distinct points than
+                # K: it keeps its centre
+                sums = np.where(counts > 0, sums, cur)
+                counts = np.maximum(counts, 1.0)
+        # the new centres, in place of the sums; the last column becomes 1 (overwritten later)
+        sums /= counts
+        step = sums[:, :, :-1] - cur[:, :, :-1]
+        shift = np.einsum("skd,skd->s", step, step)
+        done = shift <= thresh
+        n_done = np.count_nonzero(done)
+        if n_done == run.size:
+            aug[run] = sums
             break
-    d2, onehot = _assign(centres, Z1t, aug)
-    labels = np.argmax(onehot, axis=1)
-    inertia = np.sum(np.take_along_axis(d2, labels[:, None, :], axis=1)[:, 0] + z2, axis=1)
+        if n_done:
+            aug[run[done]] = sums[done]
+            run, cur = run[~done], sums[~done]
+        else:
+            cur = sums
+    else:
+        aug[run] = cur
+    d2, onehot, _ = _assign(aug, Zm, Z1)
+    labels = (np.arange(K, dtype=np.float64) @ onehot).astype(np.intp)  # exact: one-hot rows
+    inertia = np.sum(d2.min(axis=1), axis=1) + np.sum(z2)
     return labels, inertia
 
 
-def _assign(centres: FloatArray, Z1t: FloatArray, aug: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Squared distances less ‖z‖² (S, K, N) and the one-hot nearest-centre matrix (S, K, N)."""
-    aug[:, :, :-1] = -2.0 * centres
-    aug[:, :, -1] = np.einsum("skd,skd->sk", centres, centres)
-    d2 = aug @ Z1t
-    onehot = (d2 == d2.min(axis=1, keepdims=True)).astype(np.float64)
-    if onehot.sum() != onehot.shape[0] * onehot.shape[2]:  # a tie: break it
+def _assign(
+    aug: FloatArray, Zm: FloatArray, Z1: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Nearest-centre assignment of every point, for S starts at once.
+
+    ``aug`` (S, K, D + 1) holds the centres in its first D columns; its last column is
+    overwritten with ‖c‖². ``Zm`` is [−2 zᵀ; 1] (D + 1, N) and ``Z1`` is [z, 1] (N, D + 1).
+    Returns the squared distances less ‖z‖² (S, K, N), the one-hot nearest-centre matrix
+    (S, K, N) and its product with [z, 1] (S, K, D + 1): the centroid sums, then the counts.
+    """
+    S, K, D1 = aug.shape
+    c = aug[:, :, :-1]
+    aug[:, :, -1] = np.einsum("skd,skd->sk", c, c)
+    d2 = (aug.reshape(S * K, D1) @ Zm).reshape(S, K, -1)
+    onehot = np.equal(d2, d2.min(axis=1, keepdims=True)).astype(np.float64)
+    sums = (onehot.reshape(S * K, -1) @ Z1).reshape(S, K, D1)
+    if np.sum(sums[:, :, -1]) != S * d2.shape[2]:  # a point counted twice: a tie, break it
         labels = np.argmin(d2, axis=1)
         onehot = np.zeros_like(d2)
         np.put_along_axis(onehot, labels[:, None, :], 1.0, axis=1)
-    return d2, onehot
+        sums = (onehot.reshape(S * K, -1) @ Z1).reshape(S, K, D1)
+    return d2, onehot, sums
 
 
 def _fill_empty(dist2: FloatArray, onehot: FloatArray, counts: FloatArray) -> FloatArray:
@@ -482,32 +527,52 @@ class _Features:
     γᵀ[zzᵀ, z, 1], and the E-step's Mahalanobis terms are quadratic forms
     zᵀPz − 2zᵀPμ + μᵀPμ (P = Σ⁻¹), i.e. linear in these features. In standardised coordinates
     the cancellation in the expanded forms costs at most ~1e-12 relative to the variances.
+
+    Stored as ``Qt`` (F, N), rows contiguous, built one row block per i (D products); ``Q`` is
+    its transpose (a view: BLAS takes it as a transposed operand, no copy).
     """
 
     def __init__(self, Z: FloatArray) -> None:
         N, D = Z.shape
         self.D = D
         self.iu, self.ju = np.triu_indices(D)
-        self.Q = np.empty((N, self.iu.size + D + 1))
-        self.Q[:, : self.iu.size] = Z[:, self.iu] * Z[:, self.ju]
-        self.Q[:, self.iu.size : -1] = Z
-        self.Q[:, -1] = 1.0
-        self.Qt = np.ascontiguousarray(self.Q.T)
+        n_q = self.iu.size
+        Zt = Z.T
+        self.Qt = np.empty((n_q + D + 1, N))
+        row = 0
+        for i in range(D):
+            np.multiply(Zt[i:], Zt[i], out=self.Qt[row : row + D - i])
+            row += D - i
+        self.Qt[n_q:-1] = Zt
+        self.Qt[-1] = 1.0
+        self.Q = self.Qt.T
+        # flat (row-major) positions of the upper triangle in a D × D matrix, and for each of
+        # the D² entries (i, j) the position of z_min(i,j) z_max(i,j) among the monomials
+        self.upper = self.iu * D + self.ju
+        sym = np.empty((D, D), dtype=np.intp)
+        sym[self.iu, self.ju] = np.arange(n_q)
+        sym[self.ju, self.iu] = np.arange(n_q)
+        self.sym = sym.ravel()
+        # −½ × (1 on the diagonal, 2 off it): zᵀPz = Σ_i P_ii z_i² + 2 Σ_{i<j} P_ij z_i z_j
+        self.quad = np.where(self.iu == self.ju, -0.5, -1.0)
+        self.const = -0.5 * D * _LOG_2PI
 
     def log_weighted(self, priors: FloatArray, means: FloatArray, L: FloatArray) -> FloatArray:
         """log π_k + log N(z_n; μ_k, L_k L_kᵀ), shape (K, N) (N contiguous: fast reductions)."""
-        D, iu, ju = self.D, self.iu, self.ju
+        K, D = means.shape
+        n_q = self.iu.size
         Linv = np.linalg.inv(L)
         P = np.swapaxes(Linv, 1, 2) @ Linv  # Σ⁻¹, (K, D, D)
-        Pmu = np.einsum("kij,kj->ki", P, means)
-        log_det = 2.0 * np.sum(np.log(np.diagonal(L, axis1=1, axis2=2)), axis=1)
-        W = np.empty((means.shape[0], self.Qt.shape[0]))
-        W[:, : iu.size] = P[:, iu, ju] * np.where(iu == ju, 1.0, 2.0)
-        W[:, iu.size : -1] = -2.0 * Pmu
-        W[:, -1] = np.einsum("ki,ki->k", means, Pmu) + log_det + D * _LOG_2PI
-        W *= -0.5
-        with np.errstate(divide="ignore"):
-            W[:, -1] += np.log(priors)
+        Pmu = (P @ means[:, :, None])[:, :, 0]
+        # −½ log|Σ| = −Σ_i log L_ii
+        half_log_det = np.log(L.reshape(K, D * D)[:, :: D + 1]).sum(axis=1)
+        W = np.empty((K, n_q + D + 1))
+        np.multiply(P.reshape(K, D * D)[:, self.upper], self.quad, out=W[:, :n_q])
+        W[:, n_q:-1] = Pmu
+        # priors > 0 here: the M-step gives every component at least _EMPTY points' weight
+        W[:, -1] = (
+            np.log(priors) + self.const - half_log_det - 0.5 * np.einsum("ki,ki->k", means, Pmu)
+        )
         return W @ self.Qt
 
     def m_step(
@@ -519,24 +584,25 @@ class _Features:
         point the current mixture explains worst (lowest log-likelihood), with the average
         covariance of the others and the weight of one point.
         """
-        D, iu, ju = self.D, self.iu, self.ju
+        D = self.D
+        n_q = self.iu.size
         mom = resp @ self.Q  # (K, F): Σ γ z_i z_j, Σ γ z_i, Σ γ
+        K = mom.shape[0]
         Nk = mom[:, -1].copy()
-        dead = np.flatnonzero(Nk < _EMPTY)
         Nk_safe = np.maximum(Nk, _EMPTY)
-        means = mom[:, iu.size : -1] / Nk_safe[:, None]
-        second = np.empty((Nk.size, D, D))
-        second[:, iu, ju] = mom[:, : iu.size]
-        second[:, ju, iu] = mom[:, : iu.size]
-        covs = second / Nk_safe[:, None, None] - means[:, :, None] * means[:, None, :]
-        covs[:, np.arange(D), np.arange(D)] += reg_z
-        if dead.size:
-            alive = np.setdiff1d(np.arange(resp.shape[0]), dead)
-            N = self.Q.shape[0]
+        mom /= Nk_safe[:, None]
+        means = mom[:, n_q:-1]
+        covs = mom[:, self.sym].reshape(K, D, D)  # E[z zᵀ] per component
+        covs -= means[:, :, None] * means[:, None, :]
+        covs.reshape(K, D * D)[:, :: D + 1] += reg_z
+        if Nk.min() < _EMPTY:
+            dead = np.flatnonzero(Nk < _EMPTY)
+            alive = np.setdiff1d(np.arange(K), dead)
+            N = self.Qt.shape[1]
             order = np.argsort(point_ll) if point_ll is not None else np.arange(N)
             fallback = covs[alive].mean(axis=0) if alive.size else np.diag(1.0 + reg_z)
             for j, k in enumerate(dead):
-                means[k] = self.Q[order[j % N], iu.size : -1]
+                means[k] = self.Qt[n_q:-1, order[j % N]]
                 covs[k] = fallback
                 Nk[k] = 1.0
         return Nk / Nk.sum(), means, covs
@@ -658,18 +724,25 @@ def fit_gmm(
             raise RunCancelled(f"learning cancelled after {n_iter} EM iterations (K = {K})")
         L, covs = _cholesky(covs)
         a = feats.log_weighted(priors, means, L)
-        # max-subtracted log-sum-exp, reusing exp(a − m) for the responsibilities
+        # max-subtracted log-sum-exp in place, exp(a − m) becoming the responsibilities
         m = a.max(axis=0)
-        e = np.exp(a - m)
-        total = e.sum(axis=0)
-        lse = m + np.log(total)
-        history.append(float(np.mean(lse)) - log_sd)
+        a -= m
+        # floor the exponent: exp of a value below ≈ −708 gives a subnormal or 0 and takes
+        # numpy's slow path (10–20× slower); e^−600 ≈ 1e-261 next to the point's largest term,
+        # 1, changes no sum in float64, and stays normal in the M-step's products
+        np.maximum(a, _EXP_FLOOR, out=a)
+        np.exp(a, out=a)
+        total = a.sum(axis=0)
+        lse = np.log(total)
+        lse += m
+        history.append(float(lse.sum()) / N - log_sd)
         if len(history) >= 2 and abs(history[-1] - history[-2]) < tol:
             converged = True
             break
         if n_iter >= max_iter:
             break
-        priors, means, covs = feats.m_step(e / total, reg_z, lse)
+        a /= total
+        priors, means, covs = feats.m_step(a, reg_z, lse)
         n_iter += 1
 
     order = np.argsort(means[:, 0] * sd[0] + centre[0], kind="stable")

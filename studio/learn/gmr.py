@@ -4,7 +4,7 @@ Li et al. 2021 is the mobile-robot paper: J. Li, J. Wang, S. Wang and C. Yang, "
 skill transmission for mobile robot via learning by demonstration", Neural Computing and
 Applications (2021), doi:10.1007/s00521-021-06449-x (equation numbers are its own). The arm paper
 is Ogenyi, Ju and Liu, "An Intuitive Robot Learning from Human Demonstration" (a Kinect-taught
-7-joint Sawyer arm: PCA, then GMM/GMR over time; venue not given in the seed notes).
+7-joint Sawyer arm: PCA, then GMM/GMR over time; venue not given in the project's notes).
 
 Split every component over input dims i and output dims o. For a query x:
 

@@ -4,11 +4,11 @@ DMP+GMR is the skill of the mobile-robot paper, J. Li, J. Wang, S. Wang and C. Y
 "Human–robot skill transmission for mobile robot via learning by demonstration", Neural
 Computing and Applications (2021), doi:10.1007/s00521-021-06449-x ("Li et al. 2021"); GMM/GMR
 over time (with PCA) is the arm paper's, Ogenyi, Ju and Liu, "An Intuitive Robot Learning from
-Human Demonstration" (the Kinect-taught Sawyer arm; venue not given in the seed notes).
+Human Demonstration" (the Kinect-taught Sawyer arm; venue not given in the project's notes).
 
 Interpretation: Li et al.'s eq. 8 fits the GMM to the demonstrations' (time, position) data; here
 it is fitted to [phase, forcing] rows, so that GMR regresses the DMP's nonlinear forcing term, as
-the seed notes read the paper's scheme (see "Interpretations of the paper" in
+the project's notes read the paper's scheme (see "Interpretations of the paper" in
 ``docs/learning.md``).
 
 DMP+GMR. Every demonstration i (n_i, D) is put on its own normalised time s = (t − t₀)/T_i ∈

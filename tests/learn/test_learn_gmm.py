@@ -220,3 +220,48 @@ def test_kmeans_init_is_lloyd_converged_and_best_of_its_starts() -> None:
     assert np.ptp(best[1]) > 0  # the starts differ, so choosing matters
     with pytest.raises(ConfigError, match="n_init"):
         fit_gmm(Z, 3, n_init=0)
+
+
+def test_each_lloyd_start_runs_as_if_alone() -> None:
+    """A start that has converged leaves the batch: its result does not depend on the others.
+
+    Before, every start kept iterating until the slowest had converged, so a start's labels
+    depended on which starts ran beside it (and the batch paid the slowest start's iterations).
+    """
+    from studio.learn.gmm import _kmeans_plus_plus, _lloyd
+
+    rng = np.random.default_rng(3)
+    Z = np.concatenate([rng.normal(c, 0.8, size=(120, 2)) for c in rng.normal(0, 2, (6, 2))])
+    centres = _kmeans_plus_plus(Z, 6, 4, np.random.default_rng(3))
+    labels, inertia = _lloyd(Z, centres, 1e-4)
+    for s in range(4):
+        alone_labels, alone_inertia = _lloyd(Z, centres[s : s + 1], 1e-4)
+        np.testing.assert_array_equal(alone_labels[0], labels[s])
+        assert alone_inertia[0] == pytest.approx(inertia[s], rel=1e-12)
+
+
+def test_floored_e_step_is_plain_em_on_far_apart_clusters() -> None:
+    """One EM step of the fit equals one plain EM step from the public responsibilities.
+
+    The fit floors the exponents of exp(log γ − max) at −600 for speed (numpy's exp is 10–20×
+    slower below ≈ −708); on clusters 1,000 standard deviations apart, where most exponents are
+    far below that, the step must still be plain EM's.
+    """
+    rng = np.random.default_rng(5)
+    centres = np.array([[0.0, 0.0], [10.0, 0.0], [0.0, 10.0]])
+    X = np.concatenate([rng.normal(c, 0.01, size=(100, 2)) for c in centres])
+    X = np.concatenate([X, rng.normal(5.0, 2.0, size=(30, 2))])  # a few points in between
+    m0 = fit_gmm(X, 3, max_iter=0, seed=1)
+    a = m0._weighted_log_densities(X)
+    assert (a - a.max(axis=1, keepdims=True)).min() < -1000.0  # the floor is in play
+    m1 = fit_gmm(X, 3, max_iter=1, tol=1e-300, seed=1)
+    assert m1.n_iter == 1
+    g = m0.responsibilities(X)  # unfloored: exact zeros where the exponent underflows
+    Nk = g.sum(axis=0)
+    means = (g.T @ X) / Nk[:, None]
+    d = X[None, :, :] - means[:, None, :]
+    covs = np.einsum("nk,kni,knj->kij", g, d, d) / Nk[:, None, None] + 1e-6 * np.eye(2)
+    order = np.argsort(means[:, 0], kind="stable")
+    np.testing.assert_allclose(m1.priors, Nk[order] / Nk.sum(), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(m1.means, means[order], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(m1.covariances, covs[order], rtol=1e-7, atol=1e-12)

@@ -295,19 +295,25 @@ def _heading_curvature(
 
 
 def _solve_offset_qp(
-    p_mat: sp.spmatrix, a_mat: sp.csr_matrix, lo: np.ndarray, hi: np.ndarray, n_eq: int
+    p_mat: sp.spmatrix,
+    a_mat: sp.csr_matrix,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    n_eq: int,
+    q: np.ndarray | None = None,
 ) -> np.ndarray | None:
-    """min ½ xᵀPx s.t. lo ≤ Ax ≤ hi (the last ``n_eq`` rows equalities): DAQP, else OSQP.
+    """min ½ xᵀPx + qᵀx s.t. lo ≤ Ax ≤ hi (the last ``n_eq`` rows equalities): DAQP, else OSQP.
 
     DAQP (dense, active set) solves these 200-knot problems exactly in milliseconds; OSQP at
     1e-9 stalls on them once a whole lobe's constraints are active (20,000 iterations).
     """
+    q = np.zeros(p_mat.shape[0]) if q is None else np.asarray(q, dtype=float)
     if HAVE_DAQP:
         sense = np.zeros(a_mat.shape[0], dtype=np.int32)
         if n_eq:
             sense[-n_eq:] = 5
         x, _, flag, _ = _daqp.solve(
-            np.ascontiguousarray(p_mat.toarray()), np.zeros(p_mat.shape[0]),
+            np.ascontiguousarray(p_mat.toarray()), np.ascontiguousarray(q),
             np.ascontiguousarray(a_mat.toarray()), np.ascontiguousarray(hi),
             np.ascontiguousarray(lo), sense, iter_limit=20000,
         )  # fmt: skip
@@ -315,7 +321,7 @@ def _solve_offset_qp(
             return np.asarray(x)
     solver = osqp.OSQP()
     solver.setup(
-        P=sp.triu(p_mat, format="csc"), q=np.zeros(p_mat.shape[0]), A=a_mat.tocsc(), l=lo,
+        P=sp.triu(p_mat, format="csc"), q=q, A=a_mat.tocsc(), l=lo,
         u=hi, verbose=False, eps_abs=1e-9, eps_rel=1e-9, max_iter=20000, polishing=True,
     )  # fmt: skip
     res = solver.solve(raise_error=False)
@@ -337,6 +343,9 @@ def _offset_qp(
     end_weight: float,
     end_m: float,
     kappa_rate: float | None = None,
+    prior: np.ndarray | None = None,
+    minimax: float = 0.0,
+    max_knots: int = 200,
 ) -> np.ndarray | None:
     """The least lateral offset e(s) (on knots every ~``knot_m``) that brings κ into [lo, hi].
 
@@ -348,11 +357,19 @@ def _offset_qp(
     cubic spline through the knots: C² inside, C¹ onto the untouched path), or None when OSQP
     does not solve it. ``lo`` and ``hi`` are numbers or arrays at ``s`` (limits that depend on
     the speed there, see :func:`curvature_limits`).
+
+    ``prior`` (at ``s``) is the offset E already applied by earlier rounds: the costs are then
+    on the total offset E + e (the path's departure from the input), not on this round's step.
+    ``minimax`` > 0 adds ``minimax · Σw · t²`` with ``|E + e| ≤ t`` at every knot: the largest
+    departure is what is minimised (the least-squares terms only choose among the shapes with
+    that largest departure). Least squares alone moves a lobe's far side by about twice the
+    radius change and keeps its near side; the least largest departure moves the whole lobe
+    by about the radius change.
     """
     length = float(s[-1] - s[0])
     # at most ~200 knots: a whole lobe (several metres) needs no centimetre knots, and OSQP
     # stalls on a long, finely knotted window (the e‴ term's conditioning grows as h⁻⁶)
-    n = max(math.ceil(length / max(knot_m, length / 200)), 6)
+    n = max(math.ceil(length / max(knot_m, length / max_knots)), 6)
     sc = np.linspace(float(s[0]), float(s[-1]), n + 1)
     h = sc[1] - sc[0]
     kc = np.interp(sc, s, kappa)
@@ -383,40 +400,53 @@ def _offset_qp(
             if fixed:
                 lo_b[0][row] = max(lo_b[0][row], -kappa_rate * h**3)
                 hi_b[0][row] = min(hi_b[0][row], kappa_rate * h**3)
-    pinned = ([0, 1] if fixed_start else []) + ([m - 2, m - 1] if fixed_end else [])
-    if pinned:
-        rows.append(sp.csr_matrix((np.ones(len(pinned)), (range(len(pinned)), pinned)),
-                                  shape=(len(pinned), m)))  # fmt: skip
-        lo_b.append(np.zeros(len(pinned)))
-        hi_b.append(np.zeros(len(pinned)))
     w = np.ones(m)
     if not fixed_start:
         w += end_weight * np.exp(-(sc - sc[0]) / end_m)
     if not fixed_end:
         w += end_weight * np.exp(-(sc[-1] - sc) / end_m)
     p_mat = sp.diags(w) + (d3.T @ d3) * (rate_m / h) ** 6
+    e0 = np.zeros(m) if prior is None else np.interp(sc, s, prior)
+    q = p_mat @ e0  # ½ (E + e)ᵀ P (E + e), less a constant
+    n_var = m
+    if minimax > 0:
+        # one more variable, t ≥ |E + e| at every knot, weighted like the whole sum
+        n_var = m + 1
+        rows = [sp.hstack([r_, sp.csr_matrix((r_.shape[0], 1))], format="csr") for r_ in rows]
+        eye, col = sp.eye(m, format="csr"), sp.csr_matrix(np.ones((m, 1)))
+        rows += [sp.hstack([eye, -col], format="csr"), sp.hstack([eye, col], format="csr")]
+        lo_b += [np.full(m, -1e20), -e0]
+        hi_b += [-e0, np.full(m, 1e20)]
+        p_mat = sp.block_diag([p_mat, sp.csr_matrix([[minimax * float(np.sum(w))]])])
+        q = np.append(q, 0.0)
+    # A window edge inside the path: e = e′ = 0 (two knots). A free path end: the total offset
+    # is 0 there (the robot starts where it is and stops at the goal; least squares kept it
+    # near, but the largest-departure term would move the goal as far as the lobe). Its slope
+    # stays free: held too, a U-turn of 0.3 m departed by 94 cm, not 57 cm.
+    pinned = [0, 1] if fixed_start else [0]
+    pinned += [m - 2, m - 1] if fixed_end else [m - 1]
+    value = np.zeros(len(pinned))
+    if not fixed_start:
+        value[0] = -e0[0]
+    if not fixed_end:
+        value[-1] = -e0[-1]
+    if pinned:  # the equalities last (the solver's convention)
+        rows.append(sp.csr_matrix((np.ones(len(pinned)), (range(len(pinned)), pinned)),
+                                  shape=(len(pinned), n_var)))  # fmt: skip
+        lo_b.append(value)
+        hi_b.append(value.copy())
+    n_eq = len(pinned)
     a_mat = sp.vstack(rows, format="csr")
     lo_v, hi_v = np.concatenate(lo_b), np.concatenate(hi_b)
-    x = _solve_offset_qp(p_mat, a_mat, lo_v, hi_v, len(pinned))
+    x = _solve_offset_qp(p_mat, a_mat, lo_v, hi_v, n_eq, q)
     if x is None:
         return None
+    x = x[:m]
     bc = (
         (1, 0.0) if fixed_start else "not-a-knot",
         (1, 0.0) if fixed_end else "not-a-knot",
     )
     return np.asarray(CubicSpline(sc, x, bc_type=bc)(s))
-
-
-def _windows(bad: np.ndarray, reach: int) -> list[tuple[int, int]]:
-    """Index ranges [a, b) covering the True runs of ``bad`` dilated by ``reach``, merged."""
-    out: list[tuple[int, int]] = []
-    for i in np.flatnonzero(bad):
-        a, b = max(int(i) - reach, 0), min(int(i) + reach + 1, bad.shape[0])
-        if out and a <= out[-1][1]:
-            out[-1] = (out[-1][0], max(out[-1][1], b))
-        else:
-            out.append((a, b))
-    return out
 
 
 def curvature_limits(
@@ -432,25 +462,30 @@ def curvature_limits(
 ) -> tuple[np.ndarray, np.ndarray]:
     """The curvature band (lo, hi) [1/m] a reference may use at speeds ``v`` (M,) [m/s].
 
-    The plant turns at ``φ̇ = g v κ_cmd + d`` (real speed g v, heading-rate disturbance d), so
-    to follow a path of curvature κ the steering must command ``κ_cmd = κ − d / (g v)``. For
-    every d in the range [d_lo, d_hi] that must lie within the steering's [k_min, k_max]:
+    The plant turns at ``φ̇ = v κ_cmd + d`` (v its real speed, d the heading-rate disturbance),
+    so to follow a path of curvature κ the steering must command ``κ_cmd = κ − d / v``. ``v``
+    here is the reference's speed: the controller drives it (commanding v / ĝ with its estimate
+    ĝ of the speed gain), so the gain does not enter the share; it caps the reference's top
+    speed instead (``make_reference``'s ``turn_speed``). For every d in the range [d_lo, d_hi]
+    ``κ_cmd`` must lie within the steering's [k_min, k_max]:
 
         lo = k_min + max(d_hi, 0) / v_e,    hi = k_max − max(−d_lo, 0) / v_e,
 
-    with ``v_e = max(g v, full_speed_mps)`` (below that speed the disturbance fades with the
+    with ``v_e = max(v, full_speed_mps)`` (below that speed the disturbance fades with the
     speed, so its curvature share stops growing; without a fade speed ``v_e`` is floored at
-    half the cruise, where the run is starting or stopping anyway). Slowing down makes the
-    share *larger*: against a heading-rate disturbance a turn needs more steering, not less
-    speed. ``k_min``/``k_max`` are the steering's limits; ``reserve`` is the share of them
-    kept for the feedback where the disturbance's share is smaller. The two are not added: the
-    disturbance's share is for its peak, and the feedback has its room while it is lower (on a
-    right arc under ``field``, 1.2 m radius, 20 % short of the share, still gave 0.98 cm and
-    0.82°; the share itself is 1.37 m).
+    half the cruise times ``speed_gain``, where the run is starting or stopping anyway).
+    Slowing down makes the share *larger*: against a heading-rate disturbance a turn needs more
+    steering, not less speed. ``k_min``/``k_max`` are the steering's limits; ``reserve`` is
+    the share of them kept for the feedback where the disturbance's share is smaller. The two
+    are not added: the disturbance's share is for its peak, and the feedback has its room while
+    it is lower (on a right arc under ``field``, 1.2 m radius, 20 % short of the share, still
+    gave 0.98 cm and 0.82°).
     """
     d_lo, d_hi = float(disturbance_rad_s[0]), float(disturbance_rad_s[1])
     floor = full_speed_mps if full_speed_mps > 0 else 0.5 * speed_gain * cruise_mps
-    ve = np.maximum(speed_gain * np.asarray(v, dtype=float), max(floor, 1e-3))
+    # (It was d / (g v), the speed gain counted twice: 11 % more margin than the disturbance
+    # takes, a right lobe under ``field`` held at 1.17 m instead of 1.11 m.)
+    ve = np.maximum(np.asarray(v, dtype=float), max(floor, 1e-3))
     lo = k_min + np.maximum(max(d_hi, 0.0) / ve, reserve * -k_min)
     hi = k_max - np.maximum(max(-d_lo, 0.0) / ve, reserve * k_max)
     return lo, hi
@@ -564,9 +599,21 @@ FAR_TIGHTER = 8.0
 FAR_TURN_RAD = math.radians(45.0)
 #: The largest |e κ| of one bending step (the linearised curvature's range).
 EK_CAP = 0.3
+#: The weight of the largest departure against the least-squares one (:func:`_offset_qp`).
+MINIMAX = 20.0
+#: The longest window two neighbours that cannot be bent apart are merged into [m].
+MERGE_MAX_M = 6.0
+#: The least reach of a bending window either side of its too-tight stretch [m].
+REACH_MIN_M = 0.4
+#: The most knots of one offset window, and as many again once the rounds stall (a 12 m
+#: window at 200 knots has them 6 cm apart: too coarse for the end of a 0.7 m lobe).
+MAX_KNOTS = 200
+#: The length scale of the bend's smoothness term (Σ (RATE_M³ e‴)², :func:`_offset_qp`) [m].
+RATE_M = 0.1
 #: The bent curvature's largest rate [1/m²]: a jump of 2.25 1/m at a figure-eight's crossing
-#: cost 1.5° of heading; bounded, 0.7°.
-KAPPA_RATE = 10.0
+#: cost 1.5° of heading; bounded, 0.7°. At 10, a lobe's S-shaped entry met at the disturbance's
+#: peak at 0.51 m/s cost up to 1.4°; 6 costs the real walk's bend 0.4 cm.
+KAPPA_RATE = 6.0
 
 Limits = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 
@@ -581,22 +628,26 @@ def _bend_to_limits(
     curvature_smooth_m: float,
     *,
     max_offset_m: float,
-    reach_m: float = 0.4,
+    reach_m: float = 1.2,
     iterations: int = 16,
     margin: float = 0.99,
     kappa_rate: float | None = None,
     far_tighter: float = FAR_TIGHTER,
+    minimax: float = MINIMAX,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
     """Bend a smoothed path *locally*, as little as possible, until its curvature fits.
 
     ``limits(s, kappa)`` gives the allowed curvature band (lo, hi) at every sample (it may
-    depend on the speed there, hence on κ). Around each too-tight stretch (plus ``reach_m``
-    either side, widened twice if that leaves too little room) the path is offset along its
-    normal by the least e(s) of :func:`_offset_qp`, with the band narrowed by ``1 − margin``
-    of its width; the offset curve is resampled, its heading and curvature recomputed and
-    checked again (the curvature model is linear in e, so a few rounds converge; a step with
-    |e κ| > 0.3, where the linear model is far off, is shortened to that). Away from the
-    windows the path is left as it was.
+    depend on the speed there, hence on κ). Around each too-tight stretch (plus half its length
+    either side, within [:data:`REACH_MIN_M`, ``reach_m``], widened by ``reach_m`` and 3
+    ``reach_m`` if that leaves too little room, and every stretch an earlier round moved) the
+    path is offset along its normal by the e(s) of :func:`_offset_qp` that keeps the *total*
+    offset's largest value least (``minimax``), with the band narrowed by ``1 − margin`` of its
+    width and the path's free ends held where they are (the start and the goal); the offset
+    curve is resampled, its heading and curvature recomputed and checked again (the curvature
+    model is linear in e, so a few rounds converge; a step with |e κ| > 0.3, where the linear
+    model is far off, is shortened to that; rounds that stall get twice the knots). Away from
+    the windows the path is left as it was.
 
     Returns
     -------
@@ -607,14 +658,20 @@ def _bend_to_limits(
     """
     moved = 0.0
     bent = False
+    total = np.zeros(s.shape[0])  # the offset applied so far, at the current samples
+    knots, last = MAX_KNOTS, math.inf
     turn0 = float(heading[-1] - heading[0])
     for _ in range(iterations):
         lo, hi = limits(s, kappa)
         bad = (kappa > hi) | (kappa < lo)
         excess = np.maximum(kappa - hi, lo - kappa)
         # a remainder under 1 % of the band is clipped by the caller (a few mrad of heading)
-        if not np.any(bad) or (bent and float(np.max(excess / (hi - lo))) < 0.01):
+        worst = float(np.max(excess / (hi - lo)))
+        if not np.any(bad) or (bent and worst < 0.01):
             return xy, s, heading, kappa
+        if worst > 0.9 * last:  # stalled: finer knots (the QP is 4× dearer)
+            knots = 2 * MAX_KNOTS
+        last = worst
         narrow = 0.5 * (1.0 - margin) * np.maximum(hi - lo, 0.0)
         e = np.zeros(s.shape[0])
         failed = False
@@ -622,15 +679,15 @@ def _bend_to_limits(
         # U-turn) is left out: an offset along its normals loops around it. What is left of it
         # is clipped (and reported).
         over = np.maximum(kappa / np.maximum(hi, 1e-9), kappa / np.minimum(lo, -1e-9))
-        # windows closer than their largest growth are one window: a grown window must never
-        # overlap its neighbour (its pinned edge would cut into the other's offset: a kink)
-        reach = math.ceil(reach_m / ds)
-        wins = []
-        for a, b in _windows(bad, reach):
-            if wins and a - wins[-1][1] <= 2 * 3 * reach:
-                wins[-1] = (wins[-1][0], b)
-            else:
-                wins.append((a, b))
+        # The windows: the too-tight stretches with half their length either side, within
+        # [REACH_MIN_M, reach_m] (a hook needs little room, a lobe metres long room to shift),
+        # and every stretch an earlier round has moved (so that a later round re-optimises the
+        # whole bend, not only what is still too tight: the costs are on the total offset).
+        mask = np.abs(total) > 1e-6
+        for a, b in _runs(bad, math.ceil(0.05 / ds)):
+            r = math.ceil(min(max(0.5 * (b - a) * ds, REACH_MIN_M), reach_m) / ds)
+            mask[max(a - r, 0) : b + r] = True
+        wins = _runs(mask, 1)
         wins = [
             (a, b) for a, b in wins
             if float(np.max(over[a:b])) <= far_tighter
@@ -638,38 +695,58 @@ def _bend_to_limits(
         ]  # fmt: skip
         if not wins:
             break
-        for a, b in wins:
-            for grow in (0, 1, 3):
+        # A grown window stops at its neighbours (a pinned edge inside another's offset would
+        # be a kink); one that cannot be solved so is merged with them and the round restarts.
+        n_w = 0
+        done = 0
+        while n_w < len(wins):
+            a, b = wins[n_w]
+            nxt = wins[n_w + 1][0] if n_w + 1 < len(wins) else s.shape[0]
+            # the rate bound, three times it, then none (with none a hook's bend swung by
+            # 1.6 1/m within 8 cm), before a wider window (a wider window with the bound,
+            # tried first, gave the real walk's lobe a 48 cm bend, not 17 cm)
+            rates = (None,) if kappa_rate is None else (kappa_rate, 3 * kappa_rate, None)
+            for grow, rate in ((g_, r_) for g_ in (0, 1, 3) for r_ in rates):
                 r = math.ceil(reach_m * grow / ds)
-                a2, b2 = max(a - r, 0), min(b + r, s.shape[0])
-                part = None
-                for rate in (kappa_rate, None) if kappa_rate is not None else (None,):
-                    part = _offset_qp(
-                        s[a2:b2], kappa[a2:b2], (lo + narrow)[a2:b2], (hi - narrow)[a2:b2],
-                        a2 > 0, b2 < s.shape[0], knot_m=0.01, rate_m=0.03, end_weight=10.0,
-                        end_m=0.05, kappa_rate=rate,
-                    )  # fmt: skip
-                    if part is not None:
-                        break
+                a2, b2 = max(a - r, done), min(b + r, nxt)
+                if b2 - a2 < 8:
+                    continue
+                part = _offset_qp(
+                    s[a2:b2], kappa[a2:b2], (lo + narrow)[a2:b2], (hi - narrow)[a2:b2],
+                    a2 > 0, b2 < s.shape[0], knot_m=0.01, rate_m=RATE_M, end_weight=10.0,
+                    end_m=0.05, kappa_rate=rate, prior=total[a2:b2], minimax=minimax,
+                    max_knots=knots,
+                )  # fmt: skip
                 if part is not None:
                     e[a2:b2] = part
+                    done = b2
+                    n_w += 1
                     break
             else:
-                failed = True
-                break
+                i0, i1 = max(n_w - 1, 0), min(n_w + 1, len(wins) - 1)
+                if i0 == i1 or (wins[i1][1] - wins[i0][0]) * ds > MERGE_MAX_M:
+                    failed = True
+                    break
+                wins[i0 : i1 + 1] = [(wins[i0][0], wins[i1][1])]
+                e[:] = 0.0
+                n_w, done = 0, 0
         if failed:
             break
         ek = float(np.max(np.abs(e * kappa)))
         if ek > EK_CAP:
             e *= EK_CAP / ek
-        moved += float(np.max(np.abs(e)))
+        moved = float(np.max(np.abs(total + e)))
         if moved > max_offset_m:
             break
         # the normal from a smoothed heading: a 0.5 m offset along a normal with 1 mrad of
         # sample-to-sample jitter is 0.5 mm of jitter, ±2 1/m of curvature at 2 mm spacing
         hs = gaussian_filter1d(heading, max(curvature_smooth_m, 0.02) / ds, mode="nearest")
         normal = np.column_stack([-np.sin(hs), np.cos(hs)])
-        xy, s = resample_path(xy + e[:, None] * normal, ds)
+        moved_xy = xy + e[:, None] * normal
+        arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(moved_xy, axis=0).T))])
+        xy, s_new = resample_path(moved_xy, ds)
+        total = np.interp(s_new, arc, total + e)
+        s = s_new
         heading, kappa = _heading_curvature(xy, s, ds, curvature_smooth_m)
         bent = True
     if not bent or abs(float(heading[-1] - heading[0]) - turn0) > math.pi / 2:
@@ -753,7 +830,8 @@ def make_reference(
         (lo, hi) [rad/s], the lowest real/commanded speed ratio, and the speed [m/s] below which
         the disturbance fades (0: never). They narrow the curvature band the reference may use
         (:func:`curvature_limits`): a right turn must leave ``hi / v`` of steering for a
-        disturbance turning the robot left, a left turn ``−lo / v``.
+        disturbance turning the robot left, a left turn ``−lo / v`` (v the reference's speed,
+        which the controller drives: the speed gain caps ``turn_speed``, the caller's choice).
     max_offset_m
         For ``"smooth"``: the largest local offset [m] (``None``: ``max_smooth_m``).
     curvature_reserve
@@ -761,7 +839,7 @@ def make_reference(
         disturbance's share is smaller; see :func:`curvature_limits`).
     turn_speed
         A faster cruise [m/s] for the stretches too tight at ``speed`` (and ``ramp`` around
-        them): against a heading-rate disturbance the steering's authority ``g v κ`` grows
+        them): against a heading-rate disturbance the steering's authority ``v κ`` grows
         with the speed, so speeding up lets a turn stay tighter (and nearer the path) where
         slowing down would need it wider. ``None``: the one cruise speed.
     widen
@@ -843,12 +921,29 @@ def make_reference(
         # offset that makes them drivable (a clean path is left alone; before, the whole path
         # was smoothed wider, which moved a learned C up to 2.1 cm inwards where it needed no
         # change).
-        bent = _bend_to_limits(
-            xy, s, heading, kappa, ds, band, curvature_smooth_m,
-            max_offset_m=(max_smooth_m if max_offset_m is None else max_offset_m)
-            * (3.0 if widen else 1.0),
-            kappa_rate=KAPPA_RATE, far_tighter=math.inf if widen else FAR_TIGHTER,
-        )  # fmt: skip
+        def bend(minimax: float) -> tuple[np.ndarray, ...] | None:
+            return _bend_to_limits(
+                xy, s, heading, kappa, ds, band, curvature_smooth_m,
+                max_offset_m=(max_smooth_m if max_offset_m is None else max_offset_m)
+                * (3.0 if widen else 1.0),
+                kappa_rate=KAPPA_RATE, far_tighter=math.inf if widen else FAR_TIGHTER,
+                minimax=minimax,
+            )  # fmt: skip
+
+        def left_over(b: tuple[np.ndarray, ...] | None) -> float:
+            """What is still too tight after a bend, as a share of the band (inf: no bend)."""
+            if b is None:
+                return math.inf
+            lo_b, hi_b = band(b[1], b[3])
+            return float(np.max(np.maximum(b[3] - hi_b, lo_b - b[3]) / (hi_b - lo_b)))
+
+        # The least largest departure; where its rounds do not converge (a sequential QP on a
+        # non-convex problem), least squares as before, whichever leaves less too tight.
+        bent = bend(MINIMAX)
+        if left_over(bent) >= 0.01:
+            alt = bend(0.0)
+            if left_over(alt) < left_over(bent):
+                bent = alt
         if bent is not None:
             xy, s, heading, kappa = bent
         else:

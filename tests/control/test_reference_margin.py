@@ -64,8 +64,9 @@ def test_the_margin_is_the_disturbance_share_and_slowing_down_makes_it_larger() 
         v, ROBOT.curvature_min, ROBOT.curvature_max, disturbance_rad_s=(0.0, 0.2),
         speed_gain=0.9, full_speed_mps=0.3, reserve=0.1,
     )  # fmt: skip
-    # a left-turning disturbance takes d/(g v) of the right turns: 0.2/(0.9·0.4) = 0.556 1/m
-    assert lo[2] == pytest.approx(ROBOT.curvature_min + 0.2 / 0.36)
+    # a left-turning disturbance takes d/v of the right turns, v the reference's (real) speed:
+    # 0.2/0.4 = 0.5 1/m (not d/(g v): the controller already drives v, commanding v/ĝ)
+    assert lo[2] == pytest.approx(ROBOT.curvature_min + 0.2 / 0.4)
     # and nothing of the left turns, where the feedback reserve (10 %) is what is kept
     assert hi == pytest.approx(np.full(4, 0.9 * ROBOT.curvature_max))
     # slower is worse (down to the fade speed), faster is better
@@ -90,6 +91,29 @@ def test_a_lobe_too_tight_for_the_disturbance_is_widened_and_reported() -> None:
     assert "right on a 1.00 m radius" in d.reason and "disturbance" in d.reason
     # on that lobe the reference runs faster: the steering's authority grows with the speed
     assert np.max(r.speed) == pytest.approx(0.51)
+
+
+def with_lead_out(path: np.ndarray, length: float = 1.0) -> np.ndarray:
+    """``path`` then a straight along +x (a walk ends on a straight stretch, issue 11 §1)."""
+    xs = np.arange(0.01, length, 0.01)
+    return np.vstack([path, path[-1] + np.column_stack([xs, np.zeros_like(xs)])])
+
+
+@pytest.mark.parametrize("r", [1.0, 0.7])
+def test_the_widening_is_near_the_least_physics_allows(r: float) -> None:
+    # A whole lobe of radius r that may turn no tighter than R: some point must move by at
+    # least R − r (a curve turning 2π with |κ| ≤ 1/R is at least 2R wide every way). Before:
+    # 35.3 cm and 91.3 cm (least squares moved the far side by about 2 (R − r)).
+    ref = _field_reference(with_lead_out(figure_eight(r)))
+    v = float(np.max(ref.speed))
+    r_lim = 1 / (-ROBOT.curvature_min - 0.2 / v)  # the right turns' limit at the turn speed
+    assert r_lim == pytest.approx(1.114, abs=0.005)  # was 1.17 m (the gain counted twice)
+    assert all(d.drivable for d in ref.departures)
+    assert r_lim - r - 0.005 < ref.departure_m < r_lim - r + 0.05
+    # and the robot still starts where it is and stops at the goal
+    path = with_lead_out(figure_eight(r))
+    assert np.hypot(*(ref.path_xy[0] - path[0])) < 0.002
+    assert np.hypot(*(ref.path_xy[-1] - path[-1])) < 0.002
 
 
 def test_lobes_of_0_7_m_and_loops_are_made_drivable_or_left_alone() -> None:
@@ -131,6 +155,8 @@ def test_the_real_walk_is_held_and_its_departure_explained() -> None:
     # the reference widens it (about 1.2 m at 0.51 m/s) and says so, where and why
     right = [d for d in s["reference_departures"] if d["turn"] == "right" and d["max_m"] > 0.05]
     assert right and right[0]["limit_radius_m"] > 1.1
+    # by as little as it can: 19 cm (before: 45.7 cm, least squares and a 1.17 m limit)
+    assert s["reference_departure_m"] < 0.25
     assert s["max_from_path_m"] == pytest.approx(s["reference_departure_m"], abs=0.01)
 
 

@@ -3,9 +3,13 @@
 ``c_shape`` and ``straight_line`` are the five synthetic walks of ``sessions/default``;
 ``real_walk`` is a real motion-capture walk from ``sessions/real`` with its credit and licence
 in the session's notes. Each holds its recording (embedded), the parameters and the learned
-path (no tracked run, to keep the files small). Rebuild them, byte for byte, with::
+path (no tracked run, to keep the files small). ``arm_gestures`` is an arm session: the arm
+paper's three gestures (toward the right, toward the robot, pointing upward), three synthetic
+vision takes each from :mod:`studio.skeleton.synth_arm` (NTU RGB+D text, which keeps the
+inferred joints), learned for the first gesture. Rebuild them, byte for byte, with::
 
-    python -m studio.examples --out sessions
+    python -m studio.examples --out sessions            # all
+    python -m studio.examples --out sessions arm_gestures  # one
 
 Nothing here computes beyond :meth:`Session.learn <studio.session.Session.learn>`; the times
 are a constant so the same code gives the same bytes.
@@ -15,7 +19,7 @@ from __future__ import annotations
 
 import argparse
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -34,10 +38,34 @@ REAL = SESSIONS_DIR / "real"
 @dataclass(frozen=True)
 class _Recipe:
     description: str
-    recording: Path
+    recording: Path | None
     patch: dict[str, Any] = field(default_factory=dict)
     notes: dict[str, str] = field(default_factory=dict)
     licence: Path | None = None
+    kind: str = "mobile"
+    #: made in code instead of read from ``recording``: ``[(file name, bytes)]``
+    sources: Callable[[], list[tuple[str, bytes]]] | None = None
+
+
+#: The arm example's takes: (gesture, synth_arm seed) as ``synth_arm.write_gestures`` numbers them.
+ARM_TAKES: tuple[tuple[str, int], ...] = tuple(
+    (g, 100 * gi + k) for gi, g in enumerate(("right", "forward", "up")) for k in range(3)
+)
+
+
+def _arm_takes() -> list[tuple[str, bytes]]:
+    """The nine synthetic takes of ``arm_gestures`` as NTU RGB+D text (``right_1.skeleton``...;
+    deterministic: the demonstrator is seeded, coordinates rounded to 0.1 mm)."""
+    from studio.skeleton.readers.ntu import dumps_ntu
+    from studio.skeleton.synth_arm import synthesize_gesture
+
+    out = []
+    counts: dict[str, int] = {}
+    for gesture, seed in ARM_TAKES:
+        counts[gesture] = counts.get(gesture, 0) + 1
+        rec, _ = synthesize_gesture(gesture, seed=seed)
+        out.append((f"{gesture}_{counts[gesture]}.skeleton", dumps_ntu(rec)))
+    return out
 
 
 _SYNTHETIC = (
@@ -74,6 +102,22 @@ _RECIPES: dict[str, _Recipe] = {
         },
         licence=REAL / "licenses" / "LICENSE.PyMO.txt",
     ),
+    "arm_gestures": _Recipe(
+        "Arm gestures: the arm paper's three gestures (right, forward toward the robot, up), "
+        "three synthetic Kinect v2 takes each, onto a simulated Sawyer; GMM/GMR over time after "
+        "PCA to 2-D, K chosen automatically (3-5), learned for the first gesture",
+        None,
+        kind="arm",
+        sources=_arm_takes,
+        notes={
+            "source": "Synthetic: nobody was recorded. Nine takes made by "
+            "studio/skeleton/synth_arm.py (seeds 0-2, 100-102 and 200-202 by gesture), with its "
+            "artefacts: depth jitter, inferred thumbs, hand tips and elbows, short dropouts; "
+            "no licence restrictions. Stored as NTU RGB+D text, which keeps the inferred "
+            "joints. The learned result is the first gesture's (right); choose another with "
+            "arm.gesture.",
+        },
+    ),
 }
 
 #: name → one-line description of each shipped example.
@@ -106,8 +150,13 @@ def load_example(name: str) -> Session:
 def make_example(name: str) -> Session:
     """Build the example ``name`` from its recording (learns the skill; no run)."""
     recipe = _recipe(name)
-    s = Session(name=name, created=EXAMPLE_TIME, modified=EXAMPLE_TIME)
-    s.add_source(recipe.recording.name, recipe.recording.read_bytes())
+    s = Session(name=name, created=EXAMPLE_TIME, modified=EXAMPLE_TIME, kind=recipe.kind)
+    if recipe.sources is not None:
+        for fname, data in recipe.sources():
+            s.add_source(fname, data)
+    else:
+        assert recipe.recording is not None
+        s.add_source(recipe.recording.name, recipe.recording.read_bytes())
     if recipe.patch:
         s.update_params(recipe.patch)
     s.notes = {"description": recipe.description, **recipe.notes}

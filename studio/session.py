@@ -34,8 +34,9 @@ import numpy as np
 from studio import __version__
 from studio.control import TrackProgress, TrackResult
 from studio.pipeline import Params, Pipeline, Plan, Source, apply_patch
+from studio.pipeline.arm import ArmPlan
 from studio.pipeline.core import check_id
-from studio.pipeline.params import ArmParams, RunParams
+from studio.pipeline.params import ArmParams, FloorParams, PlanParams, RunParams, SkillParams
 
 #: File name endings of the colour videos a recording may come with.
 VIDEO_EXTENSIONS: tuple[str, ...] = (".avi", ".mp4", ".mkv")
@@ -50,12 +51,14 @@ def now_iso() -> str:
 class LearnedResult:
     """The latest learned path: the plan's arrays and the learning report.
 
+    ``plan``: a mobile session's :class:`~studio.pipeline.Plan` (floor path and band), or an
+    arm session's :class:`~studio.pipeline.arm.ArmPlan` (the shown gesture's joint trajectory).
     ``inputs``: :meth:`Session.inputs_fingerprint` of the sources it was learned from (``""``:
     unknown, never current).
     """
 
     params: Params
-    plan: Plan
+    plan: Plan | ArmPlan
     report: dict[str, Any]
     inputs: str = ""
 
@@ -65,7 +68,9 @@ class RunResult:
     """The latest tracked run: the metrics and the time series worth keeping.
 
     ``series``: name → (K,) arrays (``t``, ``x``, ``y``, ``heading``, ``ref_x``, ``ref_y``,
-    ``x_err``, ``y_err``, ``heading_err``, ``lateral``, ``v_cmd``, ``delta_cmd``, ``step_s``).
+    ``x_err``, ``y_err``, ``heading_err``, ``lateral``, ``v_cmd``, ``delta_cmd``, ``step_s``);
+    for an arm session's reproduction :data:`~studio.pipeline.arm.ARM_RUN_SERIES` (``t``,
+    ``q0``..``q6`` rad, the flange's ``ee_x``, ``ee_y``, ``ee_z`` m).
     ``inputs``: as for :class:`LearnedResult`.
     """
 
@@ -149,7 +154,23 @@ class Session:
         raise ConfigError(f"no recording {source_id!r} in this session", field="recording id")
 
     def add_source(self, name: str, data: bytes, *, kind: str | None = None) -> Source:
-        """Embed a file; its id is made from its name (unique in the session)."""
+        """Embed a file; its id is made from its name (unique in the session).
+
+        ``kind="joints"`` (an arm session's kinesthetic demonstration) is checked as a joint
+        table first (:func:`~studio.pipeline.arm.read_joint_table`).
+        """
+        if kind == "joints":
+            from studio.pipeline.arm import read_joint_table
+
+            if self.kind != "arm":
+                from studio.errors import ConfigError
+
+                raise ConfigError(
+                    f"{name}: a joint table (kinesthetic demonstration) belongs to an arm "
+                    f"session; this one is {self.kind}",
+                    field="kind",
+                )
+            read_joint_table(name, data)
         src = Source.from_bytes(
             name,
             data,
@@ -164,15 +185,21 @@ class Session:
         src = self.source(source_id)
         self.sources.remove(src)
         self.videos.pop(src.id, None)
-        # Its selection and boundaries go with it.
-        demos = self.params.demos
-        self.params = apply_patch(
-            self.params,
-            {
-                "demos.boundaries": {k: v for k, v in demos.boundaries.items() if k != src.id},
-                "demos.excluded": [d for d in demos.excluded if not d.startswith(src.id + "/")],
-            },
-        )
+        # Its selection, boundaries and gesture go with it; a gesture shown that has no
+        # recording left falls back to the first.
+        demos, arm = self.params.demos, self.params.arm
+        patch: dict[str, Any] = {
+            "demos.boundaries": {k: v for k, v in demos.boundaries.items() if k != src.id},
+            "demos.excluded": [d for d in demos.excluded if not d.startswith(src.id + "/")],
+            "arm.groups": {k: v for k, v in arm.groups.items() if k != src.id},
+        }
+        new = apply_patch(self.params, patch)
+        if arm.gesture is not None:
+            from studio.pipeline.arm import gesture_names
+
+            if arm.gesture not in gesture_names(new, [s.id for s in self.sources]):
+                new = apply_patch(new, {"arm.gesture": None})
+        self.params = new
         self.touch()
         return src
 
@@ -217,7 +244,8 @@ class Session:
         """Apply a validated partial change; nothing changes if it is refused.
 
         Besides the parameters' own validation, the demonstrations they name must be this
-        session's (:func:`check_demo_refs`).
+        session's, and an arm session's ``arm.gesture`` one of its gestures
+        (:func:`check_demo_refs`).
         """
         new = apply_patch(self.params, patch)
         check_demo_refs(new, [s.id for s in self.sources])
@@ -243,12 +271,14 @@ class Session:
     def learned_is_current(self) -> bool:
         """Whether ``learned`` was made from these sources with these learning parameters.
 
-        Learning depends on every parameter but the run's (``run.*``).
+        Learning depends on every parameter but the run's (``run.*``); a mobile session's not on
+        ``arm.*``, an arm session's not on ``floor``, ``skill`` or ``plan``
+        (:func:`learn_params`).
         """
         lr = self.learned
         return (
             lr is not None
-            and learn_params(lr.params) == learn_params(self.params)
+            and learn_params(lr.params, self.kind) == learn_params(self.params, self.kind)
             and lr.inputs == self.inputs_fingerprint()
         )
 
@@ -264,9 +294,23 @@ class Session:
 
         ``cancel`` is asked between EM iterations; True raises
         :class:`~studio.errors.RunCancelled` and ``learned`` stays as it was.
+
+        An arm session learns its shown gesture (``arm.gesture``, or the first) from its
+        selected demonstrations, vision and kinesthetic pooled: ``plan`` is an
+        :class:`~studio.pipeline.arm.ArmPlan`, ``report``
+        :func:`~studio.pipeline.arm.arm_learning_report` (``cancel`` is not asked: learning a
+        gesture takes tens of milliseconds).
         """
         pipe = self.pipeline
         inputs = self.inputs_fingerprint()
+        if self.kind == "arm":
+            from studio.pipeline.arm import arm_learning_report, arm_plan
+
+            plan = arm_plan(pipe)
+            self.learned = LearnedResult(
+                params=self.params, plan=plan, report=arm_learning_report(pipe, plan), inputs=inputs
+            )
+            return self.learned
         report = pipe.learning_report(cancel=cancel)
         self.learned = LearnedResult(
             params=self.params, plan=pipe.plan(), report=report, inputs=inputs
@@ -279,8 +323,10 @@ class Session:
         """Stream the tracked run (learning first if needed); the last item ends in ``run``.
 
         Cancelled (``cancel()`` true between steps): :class:`~studio.errors.RunCancelled`
-        is raised and ``run`` keeps the previous result.
+        is raised and ``run`` keeps the previous result. An arm session has no tracked run:
+        :class:`~studio.errors.ConfigError` (use :meth:`reproduce`).
         """
+        self._not_arm("track")
         if not self.learned_is_current():
             self.learn()
         inputs = self.inputs_fingerprint()
@@ -296,10 +342,88 @@ class Session:
 
     def track(self, *, cancel: Callable[[], bool] | None = None) -> RunResult:
         """The whole tracked run at once; see :meth:`track_steps`."""
+        self._not_arm("track")
         for _ in self.track_steps(cancel=cancel, chunk_steps=1 << 30):
             pass
         assert self.run is not None
         return self.run
+
+    def _not_arm(self, what: str) -> None:
+        if self.kind == "arm":
+            from studio.errors import ConfigError
+
+            raise ConfigError(
+                f"{what}: session {self.name!r} is an arm session, which has no tracked run of "
+                "the mobile robot; reproduce it (Session.reproduce: the simulated Sawyer plays "
+                "the learned gesture)"
+            )
+
+    # -- arm sessions -------------------------------------------------------------------------
+
+    def _arm_only(self, what: str) -> None:
+        if self.kind != "arm":
+            from studio.errors import ConfigError
+
+            raise ConfigError(
+                f"{what}: session {self.name!r} is a {self.kind} session; only an arm session "
+                "has it"
+            )
+
+    def reproduce(self) -> RunResult:
+        """The simulated Sawyer plays the learned gesture (learning it first if the learned
+        result is not current); kept as ``run``: summary and series of
+        :func:`~studio.pipeline.arm.reproduce_plan`. Arm sessions only."""
+        from studio.pipeline.arm import reproduce_plan
+
+        self._arm_only("reproduce")
+        if not self.learned_is_current():
+            self.learn()
+        assert self.learned is not None and isinstance(self.learned.plan, ArmPlan)
+        summary, series = reproduce_plan(self.learned.plan)
+        self.run = RunResult(
+            params=self.params, summary=summary, series=series, inputs=self.inputs_fingerprint()
+        )
+        return self.run
+
+    def add_kinesthetic(
+        self,
+        t: Any,
+        q: Any,
+        *,
+        gesture: str | None = None,
+        name: str | None = None,
+    ) -> Source:
+        """Embed a kinesthetic demonstration: ``t`` (n,) s, ``q`` (n, 7) rad, checked as a joint
+        table is (:func:`~studio.pipeline.arm.read_joint_table`: t strictly increasing, >= 2
+        rows, inside Sawyer's joint limits), as a ``"joints"`` source named ``name`` (default
+        ``"<gesture>_kin_<n>.csv"``), of ``gesture`` (default: the shown gesture; a new name
+        makes a new gesture), set in ``arm.groups``. Arm sessions only. Returns the source."""
+        from studio.errors import ConfigError
+        from studio.pipeline.arm import check_joint_trajectory, joint_table_bytes, shown_gesture
+        from studio.pipeline.core import id_from_name
+
+        self._arm_only("add_kinesthetic")
+        ids = [s.id for s in self.sources]
+        g = gesture if gesture is not None else shown_gesture(self.params, ids)
+        if g is None:
+            raise ConfigError(
+                "add_kinesthetic: the session has no gesture yet; name one", field="gesture"
+            )
+        # the gesture's name checked as the parameter is, before anything is embedded
+        apply_patch(self.params, {"arm.gesture": g})
+        if name is None:  # the first <gesture>_kin_<n> whose id is free
+            n = 1
+            while id_from_name(f"{g}_kin_{n}.csv") in ids:
+                n += 1
+            name = f"{g}_kin_{n}.csv"
+        label = str(name)
+        tt, qq = check_joint_trajectory(t, q, label)
+        src = Source.from_bytes(label, joint_table_bytes(tt, qq), kind="joints", taken=set(ids))
+        new = apply_patch(self.params, {"arm.groups": {**self.params.arm.groups, src.id: g}})
+        self.sources.append(src)
+        self.params = new
+        self.touch()
+        return src
 
     def equals(self, other: Session) -> bool:
         """Same inputs, parameters and results, arrays bit for bit (timestamps included)."""
@@ -308,9 +432,19 @@ class Session:
         return session_manifest(self) == session_manifest(other) and _arrays_equal(self, other)
 
 
-def learn_params(p: Params) -> Params:
-    """The parameters learning depends on: all but the run's and the arm chain's (those set to
-    their defaults; the arm's belong to arm sessions)."""
+def learn_params(p: Params, kind: str = "mobile") -> Params:
+    """The parameters learning depends on, the others set to their defaults: never the run's;
+    a mobile session's not the arm chain's; an arm session's not the floor, skill or plan
+    (those belong to the mobile chain)."""
+    if kind == "arm":
+        return p.model_copy(
+            update={
+                "run": RunParams(),
+                "floor": FloorParams(),
+                "skill": SkillParams(),
+                "plan": PlanParams(),
+            }
+        )
     return p.model_copy(update={"run": RunParams(), "arm": ArmParams()})
 
 
@@ -324,9 +458,13 @@ def check_demo_refs(params: Params, recording_ids: Iterable[str]) -> None:
     ``demos.boundaries`` keys must be ids of ``recording_ids``; each ``demos.excluded`` entry
     must be ``RECORDING_ID/INDEX`` with an id of ``recording_ids`` and INDEX an integer >= 0.
     Raises :class:`~studio.errors.ConfigError` (field ``demos.boundaries`` or
-    ``demos.excluded``) naming the first offender and the recordings there are.
+    ``demos.excluded``) naming the first offender and the recordings there are. The arm
+    chain's ``arm.groups`` keys must be ids of ``recording_ids`` and ``arm.gesture`` (when
+    set) a gesture of them (:func:`~studio.pipeline.arm.check_gesture`: field ``arm.groups``
+    or ``arm.gesture``).
     """
     from studio.errors import ConfigError
+    from studio.pipeline.arm import check_gesture
 
     ids = list(recording_ids)
     known = set(ids)
@@ -352,6 +490,7 @@ def check_demo_refs(params: Params, recording_ids: Iterable[str]) -> None:
                 f"(recordings: {there})",
                 field="demos.excluded",
             )
+    check_gesture(params, ids)
 
 
 #: The time series of a run kept in a session, from :class:`~studio.control.TrackResult`.

@@ -13,6 +13,23 @@ A session file is readable with the standard library and numpy alone (``zipfile`
     learned/goal.npy         (2,) m        the path's goal                  }
     run/<series>.npy         (K,)          each of ``session.RUN_SERIES``   only with a run
 
+An arm session (``"kind": "arm"``) keeps its learned gesture and its reproduction instead::
+
+    learned/t.npy            (M,) s          the learned joint trajectory's time stamps
+    learned/q.npy            (M, 7) rad      what the arm plays (feasible)
+    learned/mean.npy         (M, 7) rad      the GMR mean as learnt
+    learned/covariance.npy   (M, 7, 7) rad²  its GMR covariance
+    learned/band.npy         (M, 7) rad      2·sqrt(diag covariance)
+    learned/pca_mean.npy     (7,) rad        } the PCA, only when learned after one
+    learned/pca_components.npy (P, 7)        }
+    run/<series>.npy         (K,)            each of ``pipeline.arm.ARM_RUN_SERIES`` (all finite)
+
+with the learned gesture's scalars (gesture, demonstrations, K, PCA variance kept, errors) in
+its report, from which :func:`~studio.pipeline.arm.plan_from_report` rebuilds the
+:class:`~studio.pipeline.arm.ArmPlan`. Sources of kind ``"joints"`` (kinesthetic joint tables)
+belong to arm sessions only. Both came without a schema bump: a mobile session's file is as it
+was, and an older studio refuses an arm file's new members or kind by name.
+
 ``session.json`` (schema version 2)::
 
     {"format": "lfd-studio-session", "schema_version": 2, "name": ..., "created": ISO 8601,
@@ -83,6 +100,7 @@ import numpy as np
 
 from studio.errors import ConfigError, DataError, SessionFileError
 from studio.pipeline import Params, Plan, Source, validate_params
+from studio.pipeline.arm import ArmPlan, plan_from_report
 from studio.pipeline.core import check_id, jsonable
 from studio.session import (
     RUN_SERIES,
@@ -120,12 +138,49 @@ LEARNED_ARRAYS: dict[str, tuple[int | str, ...]] = {
 }
 #: Run series that must be finite (the others may hold NaN where a value is undefined).
 FINITE_RUN_SERIES = ("t",)
+#: An arm session's learned arrays (every one finite); ``"P"`` the PCA's components.
+ARM_LEARNED_ARRAYS: dict[str, tuple[int | str, ...]] = {
+    "t": ("M",),
+    "q": ("M", 7),
+    "mean": ("M", 7),
+    "covariance": ("M", 7, 7),
+    "band": ("M", 7),
+}
+#: ... and its PCA's, only when learned after one.
+ARM_PCA_ARRAYS: dict[str, tuple[int | str, ...]] = {"pca_mean": (7,), "pca_components": ("P", 7)}
+#: The learned report's keys an arm plan is rebuilt from.
+ARM_PLAN_REPORT = (
+    "gesture", "demos", "n_components", "pca_variance_kept", "rms_joint_error_rad", "ee_error_cm",
+)  # fmt: skip
+
+
+def learned_arrays(kind: str = "mobile", *, pca: bool = False) -> dict[str, tuple[int | str, ...]]:
+    """The learned result's arrays of a session ``kind``: name → shape."""
+    if kind == "arm":
+        return {**ARM_LEARNED_ARRAYS, **(ARM_PCA_ARRAYS if pca else {})}
+    return LEARNED_ARRAYS
+
+
+def run_arrays(kind: str = "mobile") -> tuple[str, ...]:
+    """The run's series of a session ``kind`` (each (K,))."""
+    from studio.pipeline.arm import ARM_RUN_SERIES
+
+    return ARM_RUN_SERIES if kind == "arm" else RUN_SERIES
+
+
+def _finite_run(kind: str) -> tuple[str, ...]:
+    return run_arrays(kind) if kind == "arm" else FINITE_RUN_SERIES
+
+
+def _has_pca(plan: Any) -> bool:
+    return getattr(plan, "pca_mean", None) is not None
+
 
 #: Fixed member time (the zip epoch), so the same session gives the same bytes.
 _ZIP_TIME = (1980, 1, 1, 0, 0, 0)
 #: Magic numbers of data that deflate cannot shrink: stored as it is.
 _COMPRESSED_MAGIC = (b"\x1f\x8b", b"PK\x03\x04", b"BZh", b"\xfd7zXZ\x00", b"\x28\xb5\x2f\xfd")
-_KINDS = ("recording", "trajectory")
+_KINDS = ("recording", "trajectory", "joints")
 _MAX_TEXT = 200
 _MAX_NOTE = 100_000
 
@@ -201,14 +256,16 @@ def session_manifest(s: Session) -> dict[str, Any]:
             "params": s.learned.params.model_dump(mode="json"),
             "inputs": s.learned.inputs,
             "report": _jsonable(s.learned.report),
-            "arrays": {k: learned_member(k) for k in LEARNED_ARRAYS},
+            "arrays": {
+                k: learned_member(k) for k in learned_arrays(s.kind, pca=_has_pca(s.learned.plan))
+            },
         }
     if s.run is not None:
         run = {
             "params": s.run.params.model_dump(mode="json"),
             "inputs": s.run.inputs,
             "summary": _jsonable(s.run.summary),
-            "arrays": {k: run_member(k) for k in RUN_SERIES},
+            "arrays": {k: run_member(k) for k in run_arrays(s.kind)},
         }
     manifest = _jsonable(
         {
@@ -260,13 +317,18 @@ def session_arrays(s: Session) -> dict[str, np.ndarray]:
     out: dict[str, np.ndarray] = {}
     if s.learned is not None:
         plan = s.learned.plan
-        for k in LEARNED_ARRAYS:
+        for k in learned_arrays(s.kind, pca=_has_pca(plan)):
+            if not hasattr(plan, k):
+                raise DataError(
+                    f"cannot save the learned result: a {s.kind} session's plan has no {k}"
+                )
             out[learned_member(k)] = np.ascontiguousarray(getattr(plan, k), dtype="<f8")
     if s.run is not None:
-        missing = [k for k in RUN_SERIES if k not in s.run.series]
+        series = run_arrays(s.kind)
+        missing = [k for k in series if k not in s.run.series]
         if missing:
             raise DataError(f"cannot save the run: series {', '.join(missing)} missing")
-        for k in RUN_SERIES:
+        for k in series:
             out[run_member(k)] = np.ascontiguousarray(s.run.series[k], dtype="<f8")
     return out
 
@@ -276,8 +338,8 @@ def _write_zip(fileobj: IO[bytes], s: Session) -> None:
     arrays = session_arrays(s)
     # What load would refuse is refused here, so a saved file always loads.
     try:
-        _parse_manifest(manifest)
-        _check_arrays(arrays, learned=s.learned is not None, run=s.run is not None)
+        parsed = _parse_manifest(manifest)
+        _check_arrays(arrays, parsed)
     except _ProblemError as bad:
         raise DataError(f"cannot save session {s.name!r}: {_error('', bad).reason}") from None
     text = json.dumps(manifest, indent=1, ensure_ascii=False, allow_nan=False) + "\n"
@@ -626,6 +688,8 @@ class _Parsed:
     run: tuple[Params, dict[str, Any], str | None] | None  # params, summary, inputs
     videos: list[tuple[str, str, int, str, str]]  # recording id, name, size, sha256, member
     kind: str = "mobile"
+    #: the learned arrays' names and shapes (an arm plan's PCA is optional)
+    learned_arrays: dict[str, tuple[int | str, ...]] | None = None
 
 
 def _parse_manifest(manifest: dict[str, Any]) -> _Parsed:
@@ -661,6 +725,14 @@ def _parse_manifest(manifest: dict[str, Any]) -> _Parsed:
             )
     params = _params(top.get("params", _any), "params")
     sources = _source_entries(top.get("sources", _list(MAX_SOURCES)))
+    for i, (_, _, skind, *_rest) in enumerate(sources):
+        if skind == "joints" and kind != "arm":
+            _fail(
+                MANIFEST,
+                "a joint table (kinesthetic demonstration) belongs to an arm session; this one "
+                f"is {kind}",
+                f"sources[{i}].kind",
+            )
     try:
         check_demo_refs(params, [sid for sid, *_ in sources])
     except ConfigError as exc:  # "demos.excluded[2]: why" → [params.demos.excluded[2]]: why
@@ -669,28 +741,101 @@ def _parse_manifest(manifest: dict[str, Any]) -> _Parsed:
 
     res = _Fields(top.get("results", _any), "results")
     res.only("learned", "run")
-    learned = _result(res, "learned", "report", {k: learned_member(k) for k in LEARNED_ARRAYS})
-    run = _result(res, "run", "summary", {k: run_member(k) for k in RUN_SERIES})
+    specs = [learned_arrays(kind)] + ([learned_arrays(kind, pca=True)] if kind == "arm" else [])
+    before = "normalised" if kind == "arm" else None
+    learned, lspec = _result(res, "learned", "report", specs, learned_member, before)
+    run, _ = _result(
+        res, "run", "summary", [dict.fromkeys(run_arrays(kind), ("K",))], run_member, before
+    )
+    if learned is not None and kind == "arm":
+        _arm_report_fields(learned[1])
     videos = _video_entries(top.obj["videos"], sources) if "videos" in top.obj else []
     return _Parsed(
-        name, created, modified, version, dict(notes), params, sources, learned, run, videos, kind
+        name,
+        created,
+        modified,
+        version,
+        dict(notes),
+        params,
+        sources,
+        learned,
+        run,
+        videos,
+        kind,
+        lspec,
     )
 
 
+def _arm_report_fields(report: dict[str, Any]) -> None:
+    """The fields of an arm learned report an :class:`ArmPlan` is rebuilt from, checked."""
+
+    def number(v: Any) -> bool:
+        return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+    checks: dict[str, tuple[Callable[[Any], bool], str]] = {
+        "gesture": (lambda v: isinstance(v, str) and 0 < len(v) <= 64, "a gesture name"),
+        "demos": (
+            lambda v: isinstance(v, list) and all(isinstance(d, str) for d in v),
+            "a list of demonstration ids",
+        ),
+        "n_components": (
+            lambda v: isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= 100,
+            "an integer K",
+        ),
+        "pca_variance_kept": (lambda v: number(v) and 0.0 <= v <= 1.0 + 1e-9, "a fraction"),
+        "rms_joint_error_rad": (
+            lambda v: isinstance(v, list) and len(v) == 7 and all(number(x) for x in v),
+            "7 finite numbers",
+        ),
+        "ee_error_cm": (number, "a finite number"),
+    }
+    for key in ARM_PLAN_REPORT:
+        ok, what = checks[key]
+        if key not in report:
+            _fail(
+                MANIFEST,
+                "missing field (an arm plan is rebuilt from it)",
+                f"results.learned.report.{key}",
+            )
+        if not ok(report[key]):
+            _fail(
+                MANIFEST,
+                f"expected {what}, got {_short(report[key])}",
+                f"results.learned.report.{key}",
+            )
+
+
 def _result(
-    res: _Fields, kind: str, body: str, arrays: dict[str, str]
-) -> tuple[Params, dict[str, Any], str | None] | None:
-    """``results.<kind>`` (``learned`` or ``run``): ``(params, <body> object, inputs)`` or None."""
+    res: _Fields,
+    kind: str,
+    body: str,
+    specs: list[dict[str, tuple[int | str, ...]]],
+    member_of: Callable[[str], str],
+    time_warp_before: str | None = None,
+) -> tuple[tuple[Params, dict[str, Any], str | None] | None, dict[str, tuple[int | str, ...]]]:
+    """``results.<kind>`` (``learned`` or ``run``): ``(params, <body> object, inputs)`` or None,
+    and which of the array ``specs`` (name → shape) its ``arrays`` name (the first if none).
+
+    ``time_warp_before``: the ``arm.time_warp`` a result was made with when its parameters
+    predate that field (an arm session's results before DTW were learned on normalised time, so
+    they are not current under the new default)."""
     raw = res.get(kind, _any)
     if raw is None:
-        return None
+        return None, specs[0]
     f = _Fields(raw, f"results.{kind}")
     f.only("params", "inputs", body, "arrays")
-    params = _params(f.get("params", _any), f"results.{kind}.params")
+    raw_params = f.get("params", _any)
+    arm = raw_params.get("arm") if isinstance(raw_params, dict) else None
+    if time_warp_before is not None and isinstance(arm, dict) and "time_warp" not in arm:
+        raw_params = {**raw_params, "arm": {**arm, "time_warp": time_warp_before}}
+    params = _params(raw_params, f"results.{kind}.params")
     inputs = f.get("inputs", _inputs) if "inputs" in f.obj else None
     obj = f.get(body, _object)
-    _array_names(f, arrays)
-    return params, obj, inputs
+    names = [{k: member_of(k) for k in spec} for spec in specs]
+    given = f.obj.get("arrays")
+    chosen = next((i for i, n in enumerate(names) if n == given), 0)
+    _array_names(f, names[chosen])
+    return (params, obj, inputs), specs[chosen]
 
 
 def _build(
@@ -719,22 +864,27 @@ def _build(
         _check_bytes(member, data, size, digest)
         videos[rid] = Video(name=vname, data=data, sha256=digest)
 
-    names = [learned_member(k) for k in LEARNED_ARRAYS] if parsed.learned else []
-    names += [run_member(k) for k in RUN_SERIES] if parsed.run else []
+    lspec = parsed.learned_arrays or learned_arrays(parsed.kind)
+    series = run_arrays(parsed.kind)
+    names = [learned_member(k) for k in lspec] if parsed.learned else []
+    names += [run_member(k) for k in series] if parsed.run else []
     arrays = {m: _array(zf, members, m, used) for m in names}
-    _check_arrays(arrays, learned=parsed.learned is not None, run=parsed.run is not None)
+    _check_arrays(arrays, parsed)
     learned = run = None
     # A file from before ``inputs`` (module docstring): its results were saved with its sources.
     own = Session(sources=sources).inputs_fingerprint()
     if parsed.learned is not None:
-        plan = Plan(**{k: arrays[learned_member(k)] for k in LEARNED_ARRAYS})
         lp, report, linputs = parsed.learned
+        got = {k: arrays[learned_member(k)] for k in lspec}
+        plan: Plan | ArmPlan = (
+            plan_from_report(got, report) if parsed.kind == "arm" else Plan(**got)
+        )
         learned = LearnedResult(
             params=lp, plan=plan, report=report, inputs=own if linputs is None else linputs
         )
     if parsed.run is not None:
-        series = {k: arrays[run_member(k)] for k in RUN_SERIES}
         rp, summary, rinputs = parsed.run
+        series = {k: arrays[run_member(k)] for k in run_arrays(parsed.kind)}
         run = RunResult(
             params=rp, summary=summary, series=series, inputs=own if rinputs is None else rinputs
         )
@@ -961,11 +1111,13 @@ def _shape_text(shape: tuple[int | str, ...]) -> str:
     return f"({inner},)" if len(shape) == 1 else f"({inner})"
 
 
-def _check_arrays(arrays: dict[str, np.ndarray], *, learned: bool, run: bool) -> None:
+def _check_arrays(arrays: dict[str, np.ndarray], parsed: _Parsed) -> None:
     """Shapes and finiteness of the result arrays (on load and before a save)."""
+    lspec = parsed.learned_arrays or learned_arrays(parsed.kind)
+    rspec = dict.fromkeys(run_arrays(parsed.kind), ("K",))
     for on, member_of, names, sizes, finite in (
-        (learned, learned_member, LEARNED_ARRAYS, "M", tuple(LEARNED_ARRAYS)),
-        (run, run_member, {k: ("K",) for k in RUN_SERIES}, "K", FINITE_RUN_SERIES),
+        (parsed.learned is not None, learned_member, lspec, "M", tuple(lspec)),
+        (parsed.run is not None, run_member, rspec, "K", _finite_run(parsed.kind)),
     ):
         if not on:
             continue
@@ -976,7 +1128,9 @@ def _check_arrays(arrays: dict[str, np.ndarray], *, learned: bool, run: bool) ->
         for k, shape in names.items():
             member = member_of(k)
             arr = arrays[member]
-            if arr.shape != tuple(n if d == sizes else d for d in shape):
+            # "P" (the PCA's components) is free from 1 to 7
+            p = arr.shape[0] if arr.ndim and 1 <= arr.shape[0] <= 7 else -1
+            if arr.shape != tuple(n if d == sizes else p if d == "P" else d for d in shape):
                 _fail(
                     member,
                     f"shape {arr.shape}, expected {_shape_text(shape)}"

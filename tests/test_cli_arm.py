@@ -55,20 +55,19 @@ def test_an_arm_session_refuses_a_demonstration_table(tmp_path: Path) -> None:
     assert "an arm session takes recordings" in r.stderr and "Traceback" not in r.stderr
 
 
-def test_the_hub_keeps_an_arm_session_and_says_it_does_not_learn_it(
-    takes: list[Path], tmp_path: Path
-) -> None:
+def test_the_hub_learns_an_arm_session_the_cli_made(takes: list[Path], tmp_path: Path) -> None:
     out = tmp_path / "right.zip"
     assert studio("import", "--kind", "arm", *map(str, takes), "-o", str(out)).returncode == 0
     hub = Hub(tmp_path / "store", save_delay_s=0.05)
     try:
         sid = hub.import_session(out.read_bytes(), "right.zip")["id"]
         view = hub.session(sid)
-        assert view["kind"] == "arm" and view["learned"] is None
+        assert view["kind"] == "arm" and view["learned"] is None  # imported, not learned
+        learned = hub.learn(sid).result(timeout=60)
+        assert learned["kind"] == "arm" and learned["gesture"] == "right"
+        assert learned["demos"] == ["right_1/0", "right_2/0", "right_3/0"]
         with pytest.raises(ConflictError, match="arm session"):
-            hub.track(sid)
-        with pytest.raises(ConflictError, match="arm session"):
-            hub.learn(sid).result(timeout=30)
+            hub.model_selection(sid).result(timeout=30)
     finally:
         hub.close()
 

@@ -1,6 +1,6 @@
 """docs/img/arm_mapping.png and docs/img/arm_validity.png: the human arm and the Sawyer it drives.
 
-``python docs/scripts/make_arm_figure.py`` (a few seconds). For each of the seed's three
+``python docs/scripts/make_arm_figure.py`` (a few seconds). For each of the arm paper's three
 gestures (synthetic takes, :mod:`studio.skeleton.synth_arm`) at the top of the reach: the
 demonstrator's right arm in the trunk frame, and Sawyer posed by the ``direct`` mapping and by the
 ``ik`` mapping (:mod:`studio.pipeline.arm`). Then, over nine takes, the fraction of frames each

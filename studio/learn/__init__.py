@@ -4,7 +4,7 @@ The papers: the mobile-robot paper, J. Li, J. Wang, S. Wang and C. Yang, "Humanâ
 transmission for mobile robot via learning by demonstration", Neural Computing and Applications
 (2021), doi:10.1007/s00521-021-06449-x ("Li et al. 2021": DMP + GMM/GMR of a walked path), and
 the arm paper, Ogenyi, Ju and Liu, "An Intuitive Robot Learning from Human Demonstration" (a
-Kinect-taught 7-joint Sawyer arm: PCA, then GMM/GMR over time; venue not given in the seed
+Kinect-taught 7-joint Sawyer arm: PCA, then GMM/GMR over time; venue not given in the project
 notes). The modules cite their equation numbers. ``scaling="paper"`` and ``covariance="paper"``
 select the papers' own forms where the default differs (see ``docs/learning.md``).
 
@@ -27,12 +27,16 @@ Public API (stable)::
     on_normalised_time(demo, times, s) -> (M, D)
     select_n_components(data, candidates, *, method="heldout", ...) -> ModelSelection
     fit_pca(X, n_components) -> PCA
+    align(demos, times, *, band, iterations, phase) -> Alignment (phase, aligned, maps, ...);
+    studio.learn.dtw.dtw(a, b, *, band) -> DtwResult (distance, cost, path)
+    (Sakoe and Chiba 1978; the module is not shadowed by the function)
 
 This package imports nothing from the rest of the studio except :mod:`studio.errors`.
 See ``docs/learning.md`` for the formulation and every pinned choice.
 """
 
 from studio.learn.dmp import DMP, Rollout, fit_dmp
+from studio.learn.dtw import Alignment, DtwResult, align
 from studio.learn.gmm import GaussianMixture, fit_gmm
 from studio.learn.gmr import gmr
 from studio.learn.pca import PCA, fit_pca
@@ -51,11 +55,14 @@ from studio.learn.skills import (
 __all__ = [
     "DMP",
     "PCA",
+    "Alignment",
     "DmpGmrSkill",
+    "DtwResult",
     "GaussianMixture",
     "ModelSelection",
     "Rollout",
     "TrajectoryGmr",
+    "align",
     "fit_dmp",
     "fit_dmp_gmr",
     "fit_dmp_skill",

@@ -23,7 +23,11 @@ from studio.errors import ConfigError, InputFileError
 
 T = TypeVar("T")
 
-SourceKind = Literal["recording", "trajectory"]
+SourceKind = Literal["recording", "trajectory", "joints"]
+#: Every source kind: a skeleton recording, an x, y[, t] floor-path table (mobile sessions), a
+#: Sawyer joint table ``t,right_j0..right_j6`` (an arm session's kinesthetic demonstration,
+#: :func:`studio.pipeline.arm.read_joint_table`).
+SOURCE_KINDS: tuple[str, ...] = ("recording", "trajectory", "joints")
 
 #: What an id from outside may look like: it names a member of a session file and a URL part.
 ID_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
@@ -62,8 +66,10 @@ def id_from_name(name: str, taken: set[str] | frozenset[str] = frozenset()) -> s
 class Source:
     """One input file of a session, held as its bytes (so a session file is self-contained).
 
-    ``kind``: ``"recording"`` (a skeleton recording in any supported format) or
-    ``"trajectory"`` (a CSV demonstration, x, y[, t] in metres and seconds).
+    ``kind``: ``"recording"`` (a skeleton recording in any supported format),
+    ``"trajectory"`` (a CSV demonstration, x, y[, t] in metres and seconds) or ``"joints"``
+    (a kinesthetic arm demonstration: CSV ``t,right_j0..right_j6`` in s and rad; never guessed,
+    the caller says so).
     ``path``: where it was read from, when it came from disk (then a change on disk is noticed
     by :meth:`Pipeline.refresh <studio.pipeline.walk.Pipeline.refresh>`).
     """

@@ -258,8 +258,15 @@ class RunParams(_Group):
         return value
 
 
+#: A gesture's name (an arm session's demonstrations are grouped by it): 1-64 letters, digits,
+#: spaces, ``_``, ``.`` or ``-``, starting with a letter or digit.
+GestureName = Annotated[
+    str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9][A-Za-z0-9 _.-]{0,63}$")
+]
+
+
 class ArmParams(_Group):
-    """The arm chain of an arm session (the second seed system): human angles onto Sawyer, then
+    """The arm chain of an arm session (the arm paper's system): human angles onto Sawyer, then
     GMM/GMR over time."""
 
     mapping: Literal["direct", "ik"] = Field(
@@ -270,11 +277,32 @@ class ArmParams(_Group):
     n_components: (
         Annotated[int, Field(ge=N_COMPONENTS_MIN, le=N_COMPONENTS_MAX, strict=True)]
         | Literal["auto"]
-    ) = Field("auto", description="GMM components K, or auto: chosen among 3..5 (the seed's)")
+    ) = Field("auto", description="GMM components K, or auto: chosen among 3..5 (the arm paper's)")
     pca: Annotated[int, Field(ge=1, le=7, strict=True)] | None = Field(
-        2, description="PCA components of the joint angles before the GMM (the seed: 2); null: 7-D"
+        2,
+        description="PCA components of the joint angles before the GMM (the arm paper: 2); "
+        "null: 7-D",
     )
-    seed: Seed = Field(0, description="random seed of the arm GMM's EM initialisation")
+    seed: Seed = Field(
+        0,
+        description="random seed; unused by arm learning today (its EM starts from consecutive "
+        "phase bins, deterministic), kept so that files which set it load",
+    )
+    time_warp: Literal["dtw", "normalised"] = Field(
+        "dtw",
+        description="how the demonstrations share one time axis before learning: dtw (each "
+        "warped onto a reference by dynamic time warping) or normalised (t / duration)",
+    )
+    gesture: GestureName | None = Field(
+        None,
+        description="the gesture learned and shown; null: the first gesture in source order",
+    )
+    groups: dict[Annotated[str, Field(max_length=64)], GestureName] = Field(
+        default_factory=dict,
+        max_length=1000,
+        description="recording id -> gesture name (override); a recording without an entry "
+        "belongs to its id without the take number (right_1 -> right)",
+    )
 
 
 class Params(BaseModel):

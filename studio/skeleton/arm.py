@@ -1,8 +1,8 @@
 """The demonstrator's right arm as seven anatomical angles, by the vector approach.
 
-The second seed system (the arm paper: Ogenyi, Ju and Liu, "An Intuitive Robot Learning from
-Human Demonstration"; venue not given in the seed notes) computes the arm's joint angles from the
-Kinect joints by vectors between them. This module does that for the right arm and knows no
+The arm paper (Ogenyi, Ju and Liu, "An Intuitive Robot Learning from Human Demonstration";
+venue not given in the project's notes) computes the arm's joint angles from the Kinect joints
+by vectors between them. This module does that for the right arm and knows no
 robot: mapping the angles onto a robot's joints is the pipeline's arm chain.
 
 Trunk frame (right-handed, per frame): z up = SpineShoulder − SpineBase; y to the person's left =
@@ -35,10 +35,10 @@ the roll with the elbow nearly straight (``elbow_band``, where it barely moves t
 the thumb or the hand tip not tracked (Kinect tracks them badly), the angles they give are held
 at their last valid values (a neutral 0 before the first). Every angle lies in (−π, π].
 
-Validity per frame (the seed's "only valid resolved joint angles"; the robot's limits are checked
-by the pipeline): every required joint tracked (not inferred), the vectors longer than their
-floors, shoulder, elbow and wrist not collinear (elbow flexion at least ``min_elbow_flexion``:
-the upper-arm roll is undefined on a straight arm), every angle finite.
+Validity per frame (the arm paper's "only valid resolved joint angles"; the robot's limits are
+checked by the pipeline): every required joint tracked (not inferred), the vectors longer than
+their floors, shoulder, elbow and wrist not collinear (elbow flexion at least
+``min_elbow_flexion``: the upper-arm roll is undefined on a straight arm), every angle finite.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """A synthetic demonstrator of right-arm gestures, in Kinect v2 format, with its true angles.
 
-The second seed system (Ogenyi, Ju and Liu, "An Intuitive Robot Learning from Human
+The arm paper's system (Ogenyi, Ju and Liu, "An Intuitive Robot Learning from Human
 Demonstration") teaches three gestures, each shown three times: the right arm raised toward the
 right, toward the robot (forward, at the sensor), and pointing upward. Here a person stands facing
 a tilted Kinect and performs one gesture per take: rest, a minimum-jerk reach to the gesture's

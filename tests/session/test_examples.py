@@ -23,7 +23,7 @@ REBUILD = "rebuild them with: python -m studio.examples --out sessions"
 
 
 def test_names_and_paths() -> None:
-    assert example_names() == ("c_shape", "straight_line", "real_walk")
+    assert example_names() == ("c_shape", "straight_line", "real_walk", "arm_gestures")
     assert set(EXAMPLES) == set(example_names())
     for name in example_names():
         p = example_path(name)
@@ -53,6 +53,28 @@ def test_examples_load(name: str) -> None:
     report = s.learned.report
     assert len(report["skill"]["demonstrations"]) == (1 if name == "real_walk" else 5)
     assert s.learned.plan.path.shape == (report["plan"]["samples"], 2)
+
+
+def test_the_arm_example_is_three_gestures_learned_for_the_first() -> None:
+    s = load_example("arm_gestures")
+    assert s.kind == "arm" and s.created == s.modified == EXAMPLE_TIME
+    assert [src.id for src in s.sources] == [
+        f"{g}_{k}" for g in ("right", "forward", "up") for k in (1, 2, 3)
+    ]
+    assert {src.kind for src in s.sources} == {"recording"}
+    assert "Synthetic" in s.notes["source"] and s.notes["description"] == EXAMPLES["arm_gestures"]
+    assert s.run is None and s.learned is not None and s.learned_is_current()
+    report = s.learned.report
+    assert report["gesture"] == "right" and report["gestures"] == ["right", "forward", "up"]
+    assert report["demos"] == ["right_1/0", "right_2/0", "right_3/0"]
+    # its results are what the code learns today
+    shipped = s.learned.plan
+    again = s.learn().plan
+    for k in ("t", "q", "mean", "band", "pca_components"):
+        np.testing.assert_allclose(
+            getattr(again, k), getattr(shipped, k), atol=1e-9, err_msg=REBUILD
+        )
+    assert again.n_components == shipped.n_components
 
 
 def test_real_example_carries_its_credit_and_licence() -> None:

@@ -602,14 +602,38 @@ def _run_shorthands(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _import_arm(session: Session, out: Path, videos: dict[str, str], as_json: bool) -> int:
-    """``studio import --kind arm``: an arm session; each recording one demonstration."""
-    from studio.pipeline.arm import arm_demonstrations
+    """``studio import --kind arm``: an arm session; each recording one demonstration (a joint
+    table ``t,right_j0..right_j6`` a kinesthetic one), grouped into gestures by id."""
+    import dataclasses
+
+    from studio.pipeline.arm import (
+        ORIGINS,
+        arm_demonstrations,
+        check_gesture,
+        demo_id,
+        gesture_of,
+        looks_like_joint_table,
+    )
 
     session.kind = "arm"
+    session.sources = [
+        dataclasses.replace(s, kind="joints") if looks_like_joint_table(s.data) else s
+        for s in session.sources
+    ]
+    check_gesture(session.params, [s.id for s in session.sources])
     demos = arm_demonstrations(session.pipeline)  # a file that does not read is refused here
     written = _save(session, str(out))
+    kinds = {s.id: s.kind for s in session.sources}
     rows = [
-        {"id": rid, "frames": d.frames, "valid_fraction": d.valid_fraction, "dropped": d.dropped}
+        {
+            "id": rid,
+            "demo": demo_id(rid),
+            "origin": ORIGINS.get(kinds[rid], kinds[rid]),
+            "gesture": gesture_of(session.params, rid),
+            "frames": d.frames,
+            "valid_fraction": d.valid_fraction,
+            "dropped": d.dropped,
+        }
         for rid, d in demos
     ]
     if as_json:
@@ -617,8 +641,12 @@ def _import_arm(session: Session, out: Path, videos: dict[str, str], as_json: bo
         _print_json({**out_json, "videos": videos, "recordings": rows})
         return 0
     for r in rows:
-        print(f"{r['id']}: {_arm_frames(r)}")
-    print(f"wrote {written}: an arm session of {len(rows)} recording(s)")
+        print(f"{r['id']}: {r['origin']}, gesture {r['gesture']}, {_arm_frames(r)}")
+    gestures = list(dict.fromkeys(r["gesture"] for r in rows))
+    print(
+        f"wrote {written}: an arm session of {len(rows)} demonstration(s), "
+        f"{len(gestures)} gesture(s) ({', '.join(gestures)})"
+    )
     return 0
 
 
@@ -635,18 +663,44 @@ def format_arm_run(result: dict[str, Any]) -> str:
     a = result["arm"]
     pairs = zip(a["joints"], a["rms_joint_error_rad"], strict=True)
     rms = ", ".join(f"{n.removeprefix('right_')} {math.degrees(v):.1f}" for n, v in pairs)
+
+    def recording(r: dict[str, Any]) -> str:
+        off = "" if r.get("selected", True) else ", deselected"
+        return f"  {r['id']}: {r.get('origin', 'vision')}, {r.get('gesture', '?')}{off}, " + (
+            _arm_frames(r)
+        )
+
+    def gesture(g: dict[str, Any]) -> str:
+        if "error" in g:
+            return f"  {g['gesture']}: not learned: {g['error']}"
+        worst = max(g["rms_joint_error_rad"])
+        return (
+            f"  {g['gesture']}: {len(g['demos'])} demonstration(s), K = {g['n_components']}, "
+            f"PCA {100 * g['pca_variance_kept']:.1f} %, {g['duration_s']:.2f} s, worst joint "
+            f"RMS {math.degrees(worst):.1f}°, flange {g['ee_error_cm']:.1f} cm"
+        )
+
     lines = [
         f"session   {result['session']['name']} ({result['session']['file']}): arm, "
         f"{len(a['recordings'])} recording(s), mapping {a['mapping']}",
-        *(f"  {r['id']}: {_arm_frames(r)}" for r in a["recordings"]),
+        *(recording(r) for r in a["recordings"]),
         f"frames    {_arm_frames(a)}",
-        f"learned   GMM/GMR over time, K = {a['n_components']} "
+        f"gestures  {len(a.get('gestures', []))}; shown: {a.get('gesture', '?')}",
+        *(gesture(g) for g in a.get("gestures", [])),
+        f"learned   {a.get('gesture', '?')}: GMM/GMR over time, K = {a['n_components']} "
         f"(asked {a['n_components_requested']}), PCA keeps "
         f"{100 * a['pca_variance_kept']:.1f} % of the variance, "
         f"{a['duration_s']:.2f} s",
         f"errors    against the demonstrations: RMS per joint (°) {rms}; flange "
         f"{a['ee_error_cm']:.1f} cm",
     ]
+    rep = result.get("reproduction")
+    if rep:
+        lines.append(
+            f"reproduced {rep['samples']} samples in {rep['duration_s']:.2f} s, "
+            f"{'within' if rep['within_limits'] else 'OUTSIDE'} Sawyer's limits (fastest joint at "
+            f"{100 * rep['max_velocity_fraction']:.0f} % of its velocity limit)"
+        )
     return "\n".join(lines)
 
 
@@ -729,11 +783,16 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if session.kind == "arm":
         from studio.pipeline.arm import arm_report
 
+        # the session's own results when current; learned for the shown gesture, reproduced
+        if not session.learned_is_current():
+            session.learn()
+        run = session.run if session.run_is_current() else session.reproduce()
         result = {
             **head,
             "kind": "arm",
             "params": session.params.model_dump(mode="json"),
             "arm": arm_report(session.pipeline),
+            "reproduction": run.summary,
         }
         text = format_arm_run
     else:
@@ -831,11 +890,24 @@ def _cmd_api(args: argparse.Namespace) -> int:
         "token": token,
         "max_upload_bytes": int(args.max_upload_mb * 2**20),
         "cors_origins": tuple(args.cors_origin),
+        "stream_hosts": tuple(args.stream_to),
     }
     if args.store is not None:
         kwargs["store"] = Path(args.store)
     api.serve(**kwargs)
     return 0
+
+
+def _add_stream_to(p: argparse.ArgumentParser) -> None:
+    """``--stream-to HOST[:PORT]`` of ``studio api`` and ``studio serve`` (docs/api.md)."""
+    p.add_argument(
+        "--stream-to",
+        action="append",
+        default=[],
+        metavar="HOST[:PORT]",
+        help="a destination besides loopback an arm session's UDP stream may go to (without "
+        "a port: any port of it); repeatable (default: loopback only)",
+    )
 
 
 def _cmd_serve(args: argparse.Namespace) -> int:
@@ -855,6 +927,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         token=token,
         max_upload_bytes=int(args.max_upload_mb * 2**20),
         fresh=args.fresh,
+        stream_hosts=tuple(args.stream_to),
     )
     return 0
 
@@ -1080,7 +1153,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = command(
         "export",
-        "write a session's demonstrations, learned path with band, and run as CSV files",
+        "write a session's demonstrations, learned path (an arm session: joint trajectory) with "
+        "band, and run as CSV files",
         epilog="Results missing from the session (or made with other parameters) are computed "
         "first; the session file is not changed.",
     )
@@ -1089,7 +1163,8 @@ def build_parser() -> argparse.ArgumentParser:
     where.add_argument(
         "--csv",
         metavar="DIR",
-        help="folder for demonstrations.csv, learned_path.csv, run.csv, metrics.csv",
+        help="folder for demonstrations.csv, learned_path.csv, run.csv, metrics.csv (an arm "
+        "session: demonstrations.csv, learned_trajectory.csv, reproduction.csv, metrics.csv)",
     )
     where.add_argument(
         "--zip",
@@ -1100,7 +1175,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = command(
         "report",
-        "one self-contained HTML page of a session: demonstrations, learned path, run, tables",
+        "one self-contained HTML page of a session: demonstrations, learned path (an arm session: "
+        "joint trajectories with their 2σ band, the flange path), run, tables",
         epilog="Results missing from the session (or made with other parameters) are computed "
         "first; the session file is not changed.",
     )
@@ -1138,6 +1214,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="an origin allowed cross-origin requests, e.g. http://localhost:5173; repeatable "
         "(default: none, CORS closed)",
     )
+    _add_stream_to(p)
     p.set_defaults(func=_cmd_api)
 
     p = command(
@@ -1150,9 +1227,9 @@ def build_parser() -> argparse.ArgumentParser:
         "session",
         nargs="?",
         metavar="SESSION",
-        help="a session file (.zip), an example's name (c_shape, straight_line, real_walk) or a "
-        "session id in the store (default: c_shape; an example reopens the store's latest "
-        "session of its name, else a new copy of it)",
+        help="a session file (.zip), an example's name (c_shape, straight_line, real_walk, "
+        "arm_gestures) or a session id in the store (default: c_shape; an example reopens the "
+        "store's latest session of its name, else a new copy of it)",
     )
     p.add_argument(
         "--fresh",
@@ -1179,6 +1256,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="MB",
         help="largest upload accepted, MiB",
     )
+    _add_stream_to(p)
     p.set_defaults(func=_cmd_serve)
 
     p = command(

@@ -44,6 +44,17 @@ Snapshots and events
     queues: a slow subscriber loses its oldest events and then reads one
     ``{"type": "lagged", "dropped": n}`` marker (then re-read the snapshot).
 
+Arm sessions
+    A session of kind ``"arm"`` (right-arm gestures onto a simulated Sawyer) goes through the
+    same requests: :meth:`Hub.learn` learns its shown gesture (automatic learning too), its
+    snapshot's ``"learned"`` and ``"demos"`` are the arm views (joint trajectory with its band
+    and PCA plane; one demonstration per source, vision or kinesthetic), :meth:`Hub.track` is
+    its reproduction (a job of kind ``"reproduce"``), and :meth:`Hub.arm_frames`,
+    :meth:`Hub.add_kinesthetic` and :meth:`Hub.correct` serve the studio's Arm mode.
+    :meth:`Hub.start_stream` sends its joints over UDP (a job of kind ``"stream"`` on a thread
+    of its own, so the worker stays free; at most one per session; loopback only unless the
+    hub is given ``stream_hosts``); cancelling the job stops it.
+
 Videos
     A recording may have its colour video (``add_video``; embedded in the session file).
     Frames with the skeleton drawn on them (``video_image``, ``video_frame``) are decoded in
@@ -74,7 +85,7 @@ import time
 import zipfile
 import zlib
 from collections import OrderedDict, deque
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Future
 from pathlib import Path
 from typing import Any, Literal
@@ -108,6 +119,7 @@ from studio.skeleton.readers import DEFAULT_MAX_BYTES, detect_format
 log = logging.getLogger("studio.hub")
 
 __all__ = [
+    "JOB_KINDS",
     "JOB_STATUSES",
     "ConflictError",
     "Hub",
@@ -125,6 +137,9 @@ PROGRESS_SERIES: tuple[str, ...] = RUN_SERIES
 JOB_STATUSES: tuple[str, ...] = ("queued", "running", "done", "failed", "cancelled", "superseded")
 JobStatus = Literal["queued", "running", "done", "failed", "cancelled", "superseded"]
 _FINAL = frozenset(JOB_STATUSES[2:])
+#: Job kinds: a mobile session's tracked run, an arm session's reproduction, a UDP stream.
+JOB_KINDS: tuple[str, ...] = ("track", "reproduce", "stream")
+JobKind = Literal["track", "reproduce", "stream"]
 #: Finished jobs kept for ``GET /api/jobs/{id}`` (oldest forgotten first).
 MAX_FINISHED_JOBS = 1000
 #: Control steps between two progress events of a track job.
@@ -137,6 +152,12 @@ DEFAULT_MAX_UPLOAD_BYTES = 200 * 2**20
 MAX_DECOMPRESSED_BYTES = DEFAULT_MAX_BYTES
 #: What a session file may inflate to, all members together (also the store's own limit).
 MAX_SESSION_INFLATED_BYTES = MAX_SESSION_BYTES
+#: The longest UDP stream one request may ask for [s].
+MAX_STREAM_S = 3600.0
+#: Seconds between two ``"stream"`` progress events (at most 10 a second).
+STREAM_EVENT_S = 0.1
+#: The most samples a kinesthetic demonstration may have.
+MAX_JOINT_SAMPLES = 100_000
 
 
 def default_store() -> Path:
@@ -254,7 +275,8 @@ class Job:
 
     id: str
     session: str
-    kind: Literal["track"] = "track"
+    #: ``track`` (a mobile session's run), ``reproduce`` (an arm session's), ``stream`` (UDP).
+    kind: JobKind = "track"
     status: JobStatus = "queued"
     progress: float = 0.0
     step: int = 0
@@ -420,7 +442,7 @@ class Subscription:
 #: Keys of a session's snapshot, in the order of its JSON.
 SNAPSHOT_KEYS: tuple[str, ...] = (
     "id", "name", "kind", "created", "modified", "studio_version", "seq", "saved", "params",
-    "recordings", "demos", "learned", "run", "job",
+    "recordings", "demos", "learned", "run", "job", "stream",
 )  # fmt: skip
 
 
@@ -474,10 +496,14 @@ class _Worker:
         self.snapshot = _Snapshot()
         self.subscribers: list[Subscription] = []
         self.last_job: Job | None = None
+        #: The session's UDP stream (an arm session's; at most one at a time) and its thread.
+        self.stream_job: Job | None = None
+        self.stream_thread: threading.Thread | None = None
         self.frozen: Session = _freeze(session)
         self.saved = True
         self._demos_key: Any = None
         self._components: tuple[Plan | None, dict[str, Any] | None] = (None, None)
+        self._pca: tuple[Any, Any, dict[str, Any] | None] = (None, None, None)
         self._refresh_all()
         self.thread = threading.Thread(target=self._loop, name=f"studio-session-{sid}", daemon=True)
         self.thread.start()
@@ -551,6 +577,9 @@ class _Worker:
             if cur is not None and cur.job is not None:
                 cur.job._reason = "cancelled"
                 cur.job._cancel.set()
+            if self.stream_job is not None and not self.stream_job.final:
+                self.stream_job._reason = "cancelled"
+                self.stream_job._cancel.set()  # its thread ends it at the next sample
             self.queue.append(_Request("close", None, Future()))
             self.cv.notify()
         for r in dropped:
@@ -611,13 +640,7 @@ class _Worker:
             self.snapshot.set("params", s.params.model_dump(mode="json"))
             self._set_results()
         self.hub._saver.put(self.sid, self.frozen, self.hub._path(self.sid), self._on_saved)
-        if (
-            inputs
-            and self.hub.auto_learn
-            and s.kind == "mobile"
-            and s.sources
-            and not s.learned_is_current()
-        ):
+        if inputs and self.hub.auto_learn and s.sources and not s.learned_is_current():
             with self.cv:
                 # A learn request already queued runs after this change: it will do.
                 queued = any(r.kind == "learn" for r in self.queue)
@@ -647,12 +670,9 @@ class _Worker:
         return True
 
     def learn(self) -> dict[str, Any]:
+        """Learn (if not current) and publish; the learned view. Both kinds of session: an arm
+        session's learning is :meth:`Session.learn` too (GMM/GMR over the joint angles)."""
         s = self.session
-        if s.kind != "mobile":
-            raise ConflictError(
-                f"session {self.sid} is an arm session: in this version `studio run` learns "
-                "it; the hub, the API and the browser studio learn and track mobile sessions"
-            )
         fresh = s.learned_is_current()
         cur = self.current
         cancel = cur.cancel.is_set if cur is not None and cur.kind == "learn" else None
@@ -672,6 +692,12 @@ class _Worker:
         return view
 
     def model_selection(self) -> dict[str, Any]:
+        if self.session.kind == "arm":
+            raise ConflictError(
+                f"session {self.sid} is an arm session: its K is chosen among 3..5 when "
+                "learning (arm.n_components auto; the learned view's n_components)",
+                field="session_id",
+            )
         return self.session.pipeline.selection_report()
 
     def _run_job(self, job: Job) -> None:
@@ -681,6 +707,9 @@ class _Worker:
             return
         job.status, job.started, job.params = "running", _now(), s.params
         self._publish_job(job)
+        if job.kind == "reproduce":
+            self._run_reproduce(job)
+            return
         try:
             if not s.learned_is_current():
                 self.learn()
@@ -720,6 +749,172 @@ class _Worker:
         self.publish("run", run=self._run_view())
         self._end_job(job, "done")
 
+    def _run_reproduce(self, job: Job) -> None:
+        """An arm session's reproduction: the simulated Sawyer plays the learned trajectory
+        (:meth:`Session.reproduce`, learning first if needed), published as ``"run"``.
+
+        One step: it is stopped (cancelled, superseded) only before it starts playing.
+        """
+        s = self.session
+        try:
+            if not s.learned_is_current():
+                self.learn()
+            if job._cancel.is_set():
+                raise RunCancelled(f"{job._reason} before the reproduction started")
+            run = s.reproduce()
+        except RunCancelled as exc:
+            self._end_job(job, job._reason, error={**error_info(exc), "code": job._reason})
+            return
+        except StudioError as exc:
+            self._end_job(job, "failed", error=error_info(exc))
+            return
+        except Exception as exc:
+            log.exception("session %s: job %s failed", self.sid, job.id)
+            self._end_job(job, "failed", error=error_info(exc))
+            return
+        n = len(run.series.get("t", ()))
+        job.step = job.total = n
+        job.progress = 1.0
+        job.result = jsonable(run.summary)
+        self.changed(inputs=False)
+        self.publish("run", run=self._run_view())
+        self._end_job(job, "done")
+
+    # -- arm sessions (worker thread) -----------------------------------------------------------
+
+    def add_kinesthetic(self, t: np.ndarray, q: np.ndarray, gesture: str | None) -> dict[str, Any]:
+        """Embed a kinesthetic demonstration (:meth:`Session.add_kinesthetic`), publish, and
+        return its view from the new demos snapshot."""
+        s = self.session
+        before = s.params
+        src = s.add_kinesthetic(t, q, gesture=gesture)
+        self.recordings_changed(added=src.id)
+        if s.params != before:  # its gesture (arm.groups)
+            self.publish(
+                "params",
+                params=s.params.model_dump(mode="json"),
+                changed=_changed_names(before, s.params),
+            )
+        demos = self.snapshot.values["demos"]
+        view = next((d for d in demos["demos"] if d.get("recording") == src.id), None)
+        if view is None:
+            raise DataError(
+                f"{src.name}: added, but it gives no demonstration "
+                f"({demos['errors'].get(src.id, 'no reason given')})"
+            )
+        return view  # type: ignore[no-any-return]
+
+    def begin_stream(self, job: Job, spec: _StreamSpec) -> None:
+        """Make the stream's trajectory here (learning first if needed), then send it from a
+        thread of its own: the worker stays free for edits while it plays."""
+        from studio.pipeline import arm as arm_chain
+        from studio.robot.udp import resample
+
+        s = self.session
+        if job._cancel.is_set():
+            self._end_job(job, job._reason, error=_stopped_error(job._reason, None))
+            return
+        job.status, job.started, job.params = "running", _now(), s.params
+        try:
+            if spec.source == "learned":
+                if not s.learned_is_current():
+                    self.learn()
+                assert s.learned is not None
+                t = np.asarray(s.learned.plan.t, dtype=np.float64)
+                q = np.asarray(s.learned.plan.q, dtype=np.float64)
+            else:
+                rid = spec.recording or (s.sources[0].id if s.sources else None)
+                if rid is None or rid not in {x.id for x in s.sources}:
+                    raise NotFoundError(f"no recording {rid!r} in the session", field="recording")
+                f = arm_chain.arm_frames(s.pipeline, rid)
+                ok = np.asarray([not r for r in f["reason"]], dtype=bool)
+                t = np.asarray(f["t"], dtype=np.float64)[ok]
+                q = np.asarray(f["q"], dtype=np.float64).reshape(-1, 7)[ok]
+                if len(t) < 2:
+                    raise DataError(f"recording {rid}: fewer than 2 valid arm frames to stream")
+                t = t - t[0]
+            length = float(t[-1] - t[0])
+            if spec.duration_s is None and length > MAX_STREAM_S:
+                raise ConfigError(
+                    f"duration_s: the trajectory lasts {length:.4g} s, longer than a stream "
+                    f"may ({MAX_STREAM_S:g} s); give duration_s",
+                    field="duration_s",
+                )
+            job.total = len(resample(t, q, spec.rate_hz, spec.duration_s)[0])
+        except Exception as exc:  # the job ends whatever happened
+            if not isinstance(exc, StudioError):
+                log.exception("session %s: stream %s could not start", self.sid, job.id)
+            self._end_job(job, "failed", error=error_info(exc))
+            return
+        self._publish_job(job)
+        self.stream_thread = threading.Thread(
+            target=self._stream, args=(job, spec, t, q), name=f"studio-stream-{job.id}", daemon=True
+        )
+        self.stream_thread.start()
+
+    def _stream(self, job: Job, spec: _StreamSpec, t: np.ndarray, q: np.ndarray) -> None:
+        """The stream's thread: :func:`studio.robot.udp.stream` with progress events."""
+        from studio.robot.sawyer import load_sawyer
+        from studio.robot.udp import stream
+
+        last = [-1.0]
+        period = 1.0 / spec.rate_hz
+
+        def on_sample(k: int) -> None:
+            job.step = k + 1
+            job.progress = min(1.0, (k + 1) / job.total) if job.total else 1.0
+            now = time.monotonic()
+            if now - last[0] >= STREAM_EVENT_S or k + 1 == job.total:
+                last[0] = now
+                self.publish("stream", job=job.id, sent=k + 1, seq=k, t=round(k * period, 6))
+                with self.lock:
+                    if self.stream_job is job:
+                        self.snapshot.set("stream", job.view())
+
+        try:
+            model = load_sawyer()
+            report = stream(
+                t,
+                q,
+                address=spec.address,
+                names=model.joint_names,
+                lower=model.lower,
+                upper=model.upper,
+                velocity=model.velocity_limits,
+                rate_hz=spec.rate_hz,
+                duration_s=spec.duration_s,
+                stop=job._cancel,
+                on_sample=on_sample,
+            )
+        except OSError as exc:
+            host, port = spec.address
+            message = f"sending to {host}:{port} failed ({exc.strerror or type(exc).__name__})"
+            self._end_job(job, "failed", error={"code": "stream_failed", "message": message,
+                                                "field": "host"})  # fmt: skip
+            return
+        except Exception as exc:
+            if not isinstance(exc, StudioError):
+                log.exception("session %s: stream %s failed", self.sid, job.id)
+            self._end_job(job, "failed", error=error_info(exc))
+            return
+        job.result = {
+            "sent": report.sent,
+            "duration_s": report.duration_s,
+            "rate_hz": report.rate_hz,
+            "achieved_hz": (report.sent - 1) / report.duration_s if report.duration_s > 0 else 0.0,
+            "clipped": report.clipped,
+            "rate_limited": report.rate_limited,
+            "max_late_ms": 1e3 * report.max_late_s,
+            "stopped": report.stopped,
+            "host": spec.address[0],
+            "port": spec.address[1],
+            "source": spec.source,
+        }
+        if report.stopped:
+            self._end_job(job, job._reason, error=_stopped_error(job._reason, None))
+        else:
+            self._end_job(job, "done")
+
     def _end_job(self, job: Job, status: str, *, error: dict[str, Any] | None = None) -> None:
         if job.final:
             return
@@ -731,6 +926,13 @@ class _Worker:
         job._done.set()
 
     def _publish_job(self, job: Job) -> None:
+        if job.kind == "stream":  # the snapshot's "stream"; "job" stays the latest run's
+            view = job.view()
+            with self.lock:
+                if self.stream_job is job:
+                    self.snapshot.set("stream", view)
+            self.publish("job", job=view)
+            return
         if self.last_job is None or job.created >= self.last_job.created or job is self.last_job:
             self.last_job = job
         view = job.view()
@@ -748,6 +950,12 @@ class _Worker:
         self.publish(
             "params", params=params.model_dump(mode="json"), changed=_changed_names(before, params)
         )
+        if self.session.kind == "arm" and (
+            (before.arm.mapping, before.arm.groups, before.demos, before.recording, before.floor)
+            != (params.arm.mapping, params.arm.groups, params.demos, params.recording, params.floor)
+        ):
+            # an arm demonstration's joints, gesture or selection changed with them
+            self.publish("demos", **self.snapshot.values["demos"])
 
     def recordings_changed(self, **what: str) -> None:
         """A recording came or went (``added=`` / ``removed=`` its id): both lists anew."""
@@ -809,6 +1017,7 @@ class _Worker:
             self.snapshot.set("id", self.sid)
             self.snapshot.set("seq", self.seq)
             self.snapshot.set("job", None)
+            self.snapshot.set("stream", None)
             self._set_meta()  # and "saved"
             self.snapshot.set("params", self.session.params.model_dump(mode="json"))
             self._set_results()
@@ -831,20 +1040,42 @@ class _Worker:
         p = s.params
         # What the demonstrations depend on: a skill or run change leaves them as they are.
         key = (tuple((x.id, x.sha256) for x in s.sources), p.recording, p.floor, p.demos)
+        if s.kind == "arm":
+            key = (*key, p.arm)
         if key == self._demos_key:
             return
         self._demos_key = key
-        cands, errors = s.pipeline.candidates_with_reasons()
-        demos = {
-            "demos": [jsonable(c.as_dict()) for c in cands],
-            "errors": errors,
-            "boundaries": jsonable(s.params.demos.boundaries),
-            "excluded": list(s.params.demos.excluded),
-        }
+        if s.kind == "arm":
+            demos = self._arm_demos()
+        else:
+            cands, errors = s.pipeline.candidates_with_reasons()
+            demos = {
+                "demos": [jsonable(c.as_dict()) for c in cands],
+                "errors": errors,
+                "boundaries": jsonable(s.params.demos.boundaries),
+                "excluded": list(s.params.demos.excluded),
+            }
         recordings = self._recording_views()
         with self.lock:  # both at once: a reader never sees one without the other
             self.snapshot.set("recordings", recordings)
             self.snapshot.set("demos", demos)
+
+    def _arm_demos(self) -> dict[str, Any]:
+        """An arm session's demonstrations view: one per source (``arm_demos_view``), with the
+        valid frames' ``t`` and ``q``; ``errors`` recording id → why it gave none (as for a
+        mobile session)."""
+        from studio.pipeline import arm as arm_chain
+
+        s = self.session
+        errors: dict[str, str] = {}
+        demos = jsonable(arm_chain.arm_demos_view(s.pipeline, errors=errors))
+        errors = {k: " ".join(str(v).split())[:2000] for k, v in errors.items()}
+        return {
+            "demos": demos,
+            "errors": errors,
+            "boundaries": {},  # an arm source is one demonstration: nothing to split
+            "excluded": list(s.params.demos.excluded),
+        }
 
     def _recording_views(self) -> list[dict[str, Any]]:
         s = self.session
@@ -854,6 +1085,8 @@ class _Worker:
         s = self.session
         if s.learned is None:
             return None
+        if s.kind == "arm":
+            return self._arm_learned_view()
         plan = s.learned.plan
         # The components only for the skill that learnt this result (the pipeline has it
         # cached): a stale one would fit the new skill here, which the next learning does.
@@ -881,16 +1114,103 @@ class _Worker:
         self._components = (plan, view)
         return view
 
+    def _arm_learned_view(self) -> dict[str, Any]:
+        """The learned view of an arm session: the report, the played trajectory ``q`` (M, 7),
+        the GMR ``mean`` (M, 7) and its ``band`` (M, 7) = 2σ per joint [rad], and the PCA
+        plane (the demonstrations and the mean projected on it) when learnt after PCA."""
+        s = self.session
+        assert s.learned is not None
+        plan = s.learned.plan
+        report = jsonable(s.learned.report)
+        return {
+            "kind": "arm",
+            "params": s.learned.params.model_dump(mode="json"),
+            "stale": not s.learned_is_current(),
+            **report,
+            "gesture": plan.gesture,
+            "gestures": report.get("gestures", [plan.gesture]),
+            "demos": list(plan.demo_ids),
+            "t": _floats(plan.t),
+            "q": _floats(plan.q),
+            "mean": _floats(plan.mean),
+            "band": _floats(plan.band),
+            "pca": self._pca_view(plan),
+        }
+
+    def _pca_view(self, plan: Any) -> dict[str, Any] | None:
+        """The PCA plane of an arm plan: ``mean`` (7,), ``components`` (P, 7), each
+        demonstration learnt from as (n, P) points ``(q − mean) Cᵀ`` in ``demo_ids`` order, and
+        the GMR mean's ``path`` (M, P); None without PCA. Cached per plan and demos view."""
+        if plan.pca_components is None or plan.pca_mean is None:
+            return None
+        demos = self.snapshot.values.get("demos") or {}
+        if self._pca[0] is plan and self._pca[1] is demos:
+            return self._pca[2]
+        mean = np.asarray(plan.pca_mean, dtype=np.float64)
+        comps = np.asarray(plan.pca_components, dtype=np.float64)
+        by_id = {d.get("id"): d for d in demos.get("demos", ())}
+        points = []
+        for did in plan.demo_ids:
+            q = by_id.get(did, {}).get("q") or []
+            q = np.asarray(q, dtype=np.float64).reshape(-1, mean.shape[0])
+            points.append(_floats((q - mean) @ comps.T))
+        view = {
+            "mean": _floats(mean),
+            "components": _floats(comps),
+            "demo_ids": list(plan.demo_ids),
+            "demos": points,
+            "path": _floats((np.asarray(plan.mean) - mean) @ comps.T),
+        }
+        self._pca = (plan, demos, view)
+        return view
+
     def _run_view(self) -> dict[str, Any] | None:
         s = self.session
         if s.run is None:
             return None
+        if s.kind == "arm":
+            return self._arm_run_view()
         return {
             "params": s.run.params.model_dump(mode="json"),
             "stale": not s.run_is_current(),
             "summary": jsonable(s.run.summary),
             "samples": len(s.run.series.get("t", ())),
         }
+
+    def _arm_run_view(self) -> dict[str, Any]:
+        """An arm session's run (the reproduction): summary and the whole series (small):
+        ``t`` (K,) s, ``q`` (K, 7) rad, ``ee`` (K, 3) m the flange in Sawyer's base frame."""
+        s = self.session
+        assert s.run is not None
+        series = s.run.series
+        t = np.asarray(series.get("t", ()), dtype=np.float64)
+        q = np.column_stack([series[f"q{j}"] for j in range(7)]) if len(t) else np.zeros((0, 7))
+        ee = (
+            np.column_stack([series[k] for k in ("ee_x", "ee_y", "ee_z")])
+            if len(t)
+            else np.zeros((0, 3))
+        )
+        return {
+            "kind": "arm",
+            "params": s.run.params.model_dump(mode="json"),
+            "stale": not s.run_is_current(),
+            "summary": jsonable(s.run.summary),
+            "samples": len(t),
+            "t": _floats(t),
+            "q": _floats(q),
+            "ee": _floats(ee),
+        }
+
+
+@dataclasses.dataclass(frozen=True)
+class _StreamSpec:
+    """What :meth:`Hub.start_stream` was asked for (checked)."""
+
+    address: tuple[str, int]
+    rate_hz: float
+    duration_s: float | None
+    source: str
+    recording: str | None
 
 
 def _chain(src: Future[Any], dst: Future[Any]) -> None:
@@ -1129,6 +1449,10 @@ class Hub:
         What a gzip upload may decompress to (:data:`MAX_DECOMPRESSED_BYTES` by default).
     max_session_bytes
         What an imported session file may inflate to (:data:`MAX_SESSION_INFLATED_BYTES`).
+    stream_hosts
+        Destinations besides loopback an arm session's UDP stream may go to, each
+        ``"HOST[:PORT]"`` (without a port: any port of that host); ``studio serve`` and
+        ``studio api`` take them as ``--stream-to``. By default loopback only.
     """
 
     def __init__(
@@ -1140,7 +1464,9 @@ class Hub:
         max_upload_bytes: int = DEFAULT_MAX_UPLOAD_BYTES,
         max_decompressed_bytes: int = MAX_DECOMPRESSED_BYTES,
         max_session_bytes: int = MAX_SESSION_INFLATED_BYTES,
+        stream_hosts: Sequence[str] = (),
     ) -> None:
+        self.stream_hosts = parse_stream_hosts(stream_hosts)
         self.store_dir = Path(store_dir if store_dir is not None else default_store()).expanduser()
         try:
             self.store_dir.mkdir(parents=True, exist_ok=True, mode=0o700)
@@ -1285,12 +1611,7 @@ class Hub:
         w.saved = False
         self._saver.put(sid, w.frozen, self._path(sid), w._on_saved, now=True)
         w.publish("created", name=session.name)
-        if (
-            self.auto_learn
-            and session.kind == "mobile"
-            and session.sources
-            and session.learned is None
-        ):
+        if self.auto_learn and session.sources and session.learned is None:
             w.submit(_Request("learn", w._auto_learn, Future()))
         return self.session(sid)
 
@@ -1378,6 +1699,8 @@ class Hub:
         try:
             w.close()
             w.thread.join(timeout=30.0)
+            if w.stream_thread is not None:
+                w.stream_thread.join(timeout=5.0)
             self._saver.drop(sid)
             self._drop_videos(sid)
             with contextlib.suppress(FileNotFoundError):
@@ -1503,7 +1826,13 @@ class Hub:
             before = s.params
             patch: dict[str, Any] = {}
             rids = {src.id for src in s.sources}
-            if boundaries is not None:
+            if boundaries is not None and s.kind == "arm" and boundaries:
+                raise ConfigError(
+                    "boundaries: an arm session's source is one demonstration (RID/0); there "
+                    "is nothing to split",
+                    field="boundaries",
+                )
+            if boundaries is not None and s.kind != "arm":
                 for rid in boundaries:
                     if rid not in rids:
                         raise ConfigError(
@@ -1519,7 +1848,12 @@ class Hub:
                     str(exc).replace("demos.boundaries", "boundaries"), field=field
                 ) from None
             if selected is not None or excluded is not None:
-                ids = s.pipeline.candidate_ids(trial)
+                if s.kind == "arm":
+                    from studio.pipeline.arm import demo_id
+
+                    ids = [demo_id(x.id) for x in s.sources]
+                else:
+                    ids = s.pipeline.candidate_ids(trial)
                 wanted = selected if selected is not None else excluded
                 name = "selected" if selected is not None else "excluded"
                 for i, d in enumerate(wanted or []):
@@ -1534,14 +1868,16 @@ class Hub:
             if patch:
                 s.update_params(patch)
             if s.params != before:
-                w.params_changed(before)
-                w.publish("demos", **w.snapshot.values["demos"])
+                w.params_changed(before)  # an arm session's publishes "demos" itself
+                if s.kind != "arm":
+                    w.publish("demos", **w.snapshot.values["demos"])
             return w.snapshot.values["demos"]
 
         return self._edit(sid, run)
 
     def add_recording(self, sid: str, name: str, data: bytes) -> Future[dict[str, Any]]:
-        """Embed an upload (a recording of any format, gzip too, or an x,y[,t] table).
+        """Embed an upload (a recording of any format, gzip too, or an x,y[,t] table; in an
+        arm session a joints table ``t,right_j0,...,right_j6``: a kinesthetic demonstration).
 
         Raises at once: :class:`UploadTooLargeError` (over the limit, or decompressing past
         it), :class:`UnsupportedFormatError` (undetectable format). From the future: the
@@ -1554,11 +1890,15 @@ class Hub:
 
         def run(w: _Worker) -> dict[str, Any]:
             s = w.session
-            src = s.add_source(name, data, kind=kind)
+            # An arm session's table is a joints table (a kinesthetic demonstration): checked
+            # by add_source; a floor-path table is refused there with the joints header's name.
+            src = s.add_source(
+                name, data, kind="joints" if s.kind == "arm" and kind != "recording" else kind
+            )
             try:
-                if kind == "recording":
+                if src.kind == "recording":
                     s.pipeline.recording(src.id)
-                else:
+                elif src.kind == "trajectory":
                     parse_trajectory(src.data, src.name)
             except StudioError:
                 s.sources.remove(src)
@@ -1816,15 +2156,15 @@ class Hub:
     def track(self, sid: str) -> Job:
         """Queue a tracked run; supersedes the session's earlier track jobs (latest wins).
 
+        On an arm session the job (kind ``"reproduce"``) is the reproduction: the simulated
+        Sawyer plays the learned joint trajectory (learning first if needed); it publishes
+        ``"run"`` with the arm run view (``kind``, ``summary``, ``samples``, ``t``, ``q``, ``ee``).
+
         :class:`DataError` at once when the published state shows no selected demonstration
         (and no edit is waiting that could change that): there is nothing to learn from.
         """
         w = self._worker(sid)
-        if w.session.kind != "mobile":
-            raise ConflictError(
-                f"session {sid} is an arm session: in this version `studio run` reproduces it; "
-                "the hub tracks mobile sessions"
-            )
+        kind: JobKind = "reproduce" if w.session.kind == "arm" else "track"
         with w.lock:
             demos = w.snapshot.values["demos"]["demos"]
         if not any(d.get("selected") for d in demos) and not w.pending_edits():
@@ -1836,7 +2176,7 @@ class Hub:
             jid = secrets.token_hex(6)
             while jid in self._jobs:
                 jid = secrets.token_hex(6)
-            job = Job(id=jid, session=sid)
+            job = Job(id=jid, session=sid, kind=kind)
             self._jobs[jid] = job
         w.last_job = job
         view = job.view()
@@ -1849,6 +2189,219 @@ class Hub:
             w._end_job(job, "cancelled", error=_stopped_error("cancelled", None))
             raise
         return job
+
+    # -- arm sessions ---------------------------------------------------------------------------
+
+    def arm_frames(self, sid: str, rid: str) -> Future[dict[str, Any]]:
+        """Every frame of an arm session's recording as Sawyer joint angles, for scrubbing.
+
+        Result: ``{"recording", "frames", "valid", "t": (T,) s, "q": (T, 7) rad with null
+        where the frame cannot be mapped, "reason": [str]*T ("" valid)}`` (JSON lists).
+        :class:`NotFoundError` for an unknown recording; :class:`ConflictError` on a mobile
+        session.
+        """
+        w = self._known_recording(sid, rid)
+
+        def run() -> dict[str, Any]:
+            from studio.pipeline import arm as arm_chain
+
+            s = w.session
+            _arm_only(s, sid)
+            if rid not in {x.id for x in s.sources}:
+                raise NotFoundError(
+                    f"no recording {rid!r} in session {sid!r}", field="recording_id"
+                )
+            f = arm_chain.arm_frames(s.pipeline, rid)
+            reason = [str(r) for r in f["reason"]]
+            return {
+                "recording": rid,
+                "frames": len(reason),
+                "valid": sum(1 for r in reason if not r),
+                "t": _floats(f["t"]),
+                "q": _floats(np.asarray(f["q"], dtype=np.float64).reshape(-1, 7)),
+                "reason": reason,
+            }
+
+        return w.submit(_Request("read", run, Future()))
+
+    def add_kinesthetic(
+        self, sid: str, t: Any, q: Any, gesture: str | None = None
+    ) -> Future[dict[str, Any]]:
+        """Add a kinesthetic demonstration to an arm session: a joint trajectory ``q`` (n, 7)
+        rad at ``t`` (n,) s (:meth:`Session.add_kinesthetic`: embedded as a joints table, of
+        ``gesture``, default the gesture shown). Result: the new demonstration's view (an entry
+        of the ``demos`` snapshot). Shapes and finiteness are checked at once
+        (:class:`ConfigError` field ``t`` or ``q``); the limits by the session, from the future.
+        """
+        self._worker(sid)  # an unknown session is 404 before anything else
+        tt, qq = _joint_trajectory(t, q)
+        if gesture is not None:
+            gesture = _check_gesture(gesture)
+
+        def run(w: _Worker) -> dict[str, Any]:
+            s = w.session
+            _arm_only(s, sid)
+            return w.add_kinesthetic(tt, qq, gesture)
+
+        return self._edit(sid, run)
+
+    def correct(
+        self, sid: str, keyframes: Sequence[tuple[float, Any]], width_s: float = 0.8
+    ) -> Future[dict[str, Any]]:
+        """The kinesthetic correction: the learned trajectory posed at ``keyframes``
+        (``[(t_k s, q_k (7,) rad)]``, :func:`~studio.pipeline.arm.corrected_trajectory` with a
+        raised-cosine window of half-width ``width_s``), added as a kinesthetic demonstration
+        of the learned gesture (learning first if needed). Result: the new demonstration's view.
+        """
+        self._worker(sid)
+        keys = _keyframes(keyframes)
+        if (
+            isinstance(width_s, bool)
+            or not isinstance(width_s, int | float)
+            or not (math.isfinite(width_s) and 0 < width_s <= 60)
+        ):
+            raise ConfigError(
+                f"width_s: expected 0 < s <= 60, got {width_s!r:.40}", field="width_s"
+            )
+
+        def run(w: _Worker) -> dict[str, Any]:
+            from studio.pipeline import arm as arm_chain
+
+            s = w.session
+            _arm_only(s, sid)
+            if not s.learned_is_current():
+                w.learn()
+            assert s.learned is not None
+            plan = s.learned.plan
+            t0, t1 = float(plan.t[0]), float(plan.t[-1])
+            for i, (tk, _) in enumerate(keys):
+                if not t0 <= tk <= t1:
+                    raise ConfigError(
+                        f"keyframes[{i}].t: {tk:g} s is outside the learned trajectory "
+                        f"({t0:g} to {t1:g} s)",
+                        field=f"keyframes[{i}].t",
+                    )
+            q = arm_chain.corrected_trajectory(plan.t, plan.q, keys, width_s=float(width_s))
+            return w.add_kinesthetic(np.asarray(plan.t), np.asarray(q), plan.gesture)
+
+        return self._edit(sid, run)
+
+    def start_stream(
+        self,
+        sid: str,
+        *,
+        host: str = "127.0.0.1",
+        port: int = 9000,
+        rate_hz: float = 100.0,
+        duration_s: float | None = None,
+        source: str = "learned",
+        recording: str | None = None,
+    ) -> Job:
+        """Stream an arm session's joints over UDP to a robot bridge: a job of kind ``"stream"``.
+
+        What ``studio stream`` sends (:func:`studio.robot.udp.stream`): one JSON datagram per
+        sample at ``rate_hz``, the learned trajectory (``source="learned"``, learning first if
+        needed) or a recording's valid frames (``"recording"``, ``recording`` naming it,
+        default the first), played once and its last sample held until ``duration_s``
+        (default: the trajectory's length). Publishes ``"stream"`` events ``{"job", "sent",
+        "seq", "t"}`` at most 10 a second, and the job's events; the job's ``result`` is the
+        stream's report. :meth:`cancel_job` (or :meth:`stop_stream`) stops it.
+
+        Refused at once: a destination that is not loopback and not in ``stream_hosts``
+        (:class:`ConfigError` field ``host``), a bad port, rate, duration or source (field
+        named), a mobile session or a second stream of the session (:class:`ConflictError`).
+        """
+        from studio.robot.udp import MAX_RATE_HZ
+
+        self._worker(sid)  # an unknown session is 404 before anything else
+        host = self._check_stream_host(host, port)
+        if isinstance(port, bool) or not isinstance(port, int) or not 1 <= port <= 65535:
+            raise ConfigError(f"port: expected 1 to 65535, got {port!r:.40}", field="port")
+        if (
+            isinstance(rate_hz, bool)
+            or not isinstance(rate_hz, int | float)
+            or not (math.isfinite(rate_hz) and 1 <= rate_hz <= MAX_RATE_HZ)
+        ):
+            raise ConfigError(
+                f"rate_hz: expected 1 to {MAX_RATE_HZ:g} Hz, got {rate_hz!r:.40}", field="rate_hz"
+            )
+        if duration_s is not None and (
+            isinstance(duration_s, bool)
+            or not isinstance(duration_s, int | float)
+            or not (math.isfinite(duration_s) and 0 <= duration_s <= MAX_STREAM_S)
+        ):
+            raise ConfigError(
+                f"duration_s: expected 0 to {MAX_STREAM_S:g} s, got {duration_s!r:.40}",
+                field="duration_s",
+            )
+        if source not in ("learned", "recording"):
+            raise ConfigError(
+                f"source: expected learned or recording, got {source!r:.40}", field="source"
+            )
+        if recording is not None:
+            self._known_recording(sid, recording)
+        w = self._worker(sid)
+        if w.session.kind != "arm":
+            raise ConflictError(
+                f"session {sid} is a {w.session.kind} session: the UDP stream sends an arm "
+                "session's joint angles",
+                field="session_id",
+            )
+        with self._lock:
+            old = w.stream_job
+            if old is not None and not old.final:
+                raise ConflictError(
+                    f"session {sid} is streaming already (job {old.id}); stop it first "
+                    "(DELETE .../stream)",
+                    field="stream",
+                )
+            jid = secrets.token_hex(6)
+            while jid in self._jobs:
+                jid = secrets.token_hex(6)
+            job = Job(id=jid, session=sid, kind="stream")
+            self._jobs[jid] = job
+            w.stream_job = job
+        w._publish_job(job)
+        spec = _StreamSpec(
+            address=(host, int(port)),
+            rate_hz=float(rate_hz),
+            duration_s=None if duration_s is None else float(duration_s),
+            source=source,
+            recording=recording,
+        )
+        try:
+            w.submit(_Request("stream", lambda: w.begin_stream(job, spec), Future(), job=job))
+        except StudioError:
+            w._end_job(job, "cancelled", error=_stopped_error("cancelled", None))
+            raise
+        return job
+
+    def stop_stream(self, sid: str, timeout: float = 5.0) -> Job:
+        """Stop the session's running stream (:meth:`cancel_job` of it) and wait until it has
+        stopped; :class:`ConflictError` when none runs."""
+        w = self._worker(sid)
+        job = w.stream_job
+        if job is None or job.final:
+            raise ConflictError(f"session {sid} is not streaming", field="stream")
+        self.cancel_job(job.id)
+        job.wait(timeout)
+        return job
+
+    def _check_stream_host(self, host: Any, port: Any) -> str:
+        """The stream's destination host if allowed: loopback, or one of ``stream_hosts``."""
+        if not isinstance(host, str) or not host.strip() or len(host) > 253:
+            raise ConfigError("host: expected a host name or address", field="host")
+        h = host.strip().strip("[]")
+        if _is_loopback(h):
+            return h
+        for allowed, allowed_port in self.stream_hosts:
+            if h.lower() == allowed.lower() and allowed_port in (None, port):
+                return h
+        raise ConfigError(
+            f"host: {h[:80]} is not loopback; the stream goes to loopback only unless the "
+            f"server was started with --stream-to {h[:80]}[:PORT]",
+            field="host",
+        )
 
     def job(self, job_id: str) -> Job:
         if not isinstance(job_id, str):
@@ -1938,6 +2491,8 @@ class Hub:
             w.close()
         for w in workers:
             w.thread.join(timeout=30.0)
+            if w.stream_thread is not None:  # stopped by close(): at its next sample
+                w.stream_thread.join(timeout=5.0)
         self._saver.stop()
         self._drop_videos(None)
         self._close_subscriptions(workers, "shutdown")
@@ -1967,6 +2522,116 @@ class Hub:
 
 
 # -- helpers -------------------------------------------------------------------------------------
+
+
+def parse_stream_hosts(entries: Sequence[str]) -> tuple[tuple[str, int | None], ...]:
+    """``["192.168.1.20:9000", "robot.local", "[fe80::1]:9000"]`` → ``((host, port | None),
+    ...)``: the destinations besides loopback a stream may go to (``--stream-to``)."""
+    out: list[tuple[str, int | None]] = []
+    if isinstance(entries, str):
+        entries = [entries]
+    for entry in entries:
+        text = str(entry).strip()
+        if text.startswith("["):
+            host, _, rest = text[1:].partition("]")
+            port_text = rest[1:] if rest.startswith(":") else ("" if not rest else None)
+        elif text.count(":") == 1:
+            host, _, port_text = text.partition(":")
+        else:
+            host, port_text = text, ""
+        if (
+            not host
+            or port_text is None
+            or (port_text and (not port_text.isdigit() or not 1 <= int(port_text) <= 65535))
+        ):
+            raise ConfigError(
+                f"--stream-to {text[:80]!r}: expected HOST or HOST:PORT (PORT 1 to 65535)",
+                field="stream_to",
+            )
+        out.append((host, int(port_text) if port_text else None))
+    return tuple(out)
+
+
+def _is_loopback(host: str) -> bool:
+    """Whether ``host`` names this machine only (127.0.0.0/8, ::1, localhost)."""
+    import ipaddress
+
+    h = host.strip().strip("[]").lower()
+    if h in ("localhost", "localhost.localdomain", "ip6-localhost"):
+        return True
+    try:
+        return ipaddress.ip_address(h).is_loopback
+    except ValueError:
+        return False
+
+
+def _arm_only(s: Session, sid: str) -> None:
+    if s.kind != "arm":
+        raise ConflictError(
+            f"session {sid} is a {s.kind} session: this is for arm sessions (joint angles)",
+            field="session_id",
+        )
+
+
+def _joint_trajectory(t: Any, q: Any) -> tuple[np.ndarray, np.ndarray]:
+    """``t`` (n,) s and ``q`` (n, 7) rad as float arrays, n from 2 to 100 000, finite."""
+    try:
+        tt = np.asarray(t, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ConfigError("t: expected a list of numbers (s)", field="t") from None
+    try:
+        qq = np.asarray(q, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ConfigError("q: expected a list of 7 angles per sample (rad)", field="q") from None
+    if tt.ndim != 1 or not 2 <= len(tt) <= MAX_JOINT_SAMPLES:
+        raise ConfigError(
+            f"t: expected 2 to {MAX_JOINT_SAMPLES} times, got shape {tt.shape}", field="t"
+        )
+    if qq.shape != (len(tt), 7):
+        raise ConfigError(
+            f"q: expected {len(tt)} rows of 7 angles (one per time), got shape {qq.shape}",
+            field="q",
+        )
+    if not np.isfinite(tt).all():
+        raise ConfigError("t: every time must be finite", field="t")
+    if tt[-1] - tt[0] > MAX_STREAM_S:
+        raise ConfigError(
+            f"t: the demonstration lasts {tt[-1] - tt[0]:.4g} s; at most {MAX_STREAM_S:g} s",
+            field="t",
+        )
+    if not np.isfinite(qq).all():
+        raise ConfigError("q: every angle must be finite", field="q")
+    return tt, qq
+
+
+def _keyframes(keyframes: Any) -> list[tuple[float, np.ndarray]]:
+    """``[(t_k, q_k)]`` checked: 1 to 1000 keyframes, t finite, q 7 finite angles."""
+    if not isinstance(keyframes, list | tuple) or not 1 <= len(keyframes) <= 1000:
+        raise ConfigError("keyframes: expected 1 to 1000 (t, q) poses", field="keyframes")
+    out = []
+    for i, k in enumerate(keyframes):
+        try:
+            tk, qk = k
+            tk = float(tk)
+            qk = np.asarray(qk, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ConfigError(
+                f"keyframes[{i}]: expected (t, q) with q 7 angles", field=f"keyframes[{i}]"
+            ) from None
+        if not math.isfinite(tk):
+            raise ConfigError(f"keyframes[{i}].t: not finite", field=f"keyframes[{i}].t")
+        if qk.shape != (7,) or not np.isfinite(qk).all():
+            raise ConfigError(
+                f"keyframes[{i}].q: expected 7 finite angles (rad)", field=f"keyframes[{i}].q"
+            )
+        out.append((tk, qk))
+    return out
+
+
+def _check_gesture(gesture: Any) -> str:
+    if not isinstance(gesture, str) or not gesture.strip() or len(gesture) > 64:
+        raise ConfigError("gesture: expected a gesture name (1-64 characters)", field="gesture")
+    return gesture.strip()
 
 
 def _changed_names(a: Params, b: Params) -> list[str]:

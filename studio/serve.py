@@ -31,6 +31,7 @@ import logging
 import os
 import socket
 import threading
+from collections.abc import Sequence
 from pathlib import Path
 
 import viser
@@ -292,6 +293,7 @@ def serve(
     max_upload_bytes: int = 200 * 2**20,
     log_level: str = "info",
     fresh: bool = False,
+    stream_hosts: Sequence[str] = (),
 ) -> None:
     """``studio serve``: the studio and the API until Ctrl+C or SIGTERM, then save and return.
 
@@ -299,6 +301,8 @@ def serve(
     cannot be bound, this raises a one-line :class:`~studio.errors.ConfigError` before anything
     starts. Prints the studio's address (with ``?token=`` when a token is set) and the API's.
     ``fresh``: a new copy of an example session even when the store holds one.
+    ``stream_hosts``: destinations besides loopback an arm session's UDP stream may go to
+    (``--stream-to HOST[:PORT]``).
     """
     token = check_token(token if token is not None else os.environ.get("STUDIO_TOKEN"))
     check_bind(host, token)
@@ -306,7 +310,11 @@ def serve(
         raise ConfigError(f"--port and --api-port are both {port}: give two ports", field="port")
     socks = bind_sockets(host, port, api_port)  # a busy port fails before anything is made
     try:
-        hub = Hub(Path(store) if store is not None else None, max_upload_bytes=max_upload_bytes)
+        hub = Hub(
+            Path(store) if store is not None else None,
+            max_upload_bytes=max_upload_bytes,
+            stream_hosts=stream_hosts,
+        )
     except BaseException:
         for sk in socks:
             sk.close()

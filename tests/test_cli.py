@@ -566,7 +566,7 @@ def test_api_command_calls_serve_with_its_options(monkeypatch, tmp_path, capsys)
     assert calls == [
         {
             "host": "0.0.0.0", "port": 8123, "token": "from-env", "store": tmp_path,
-            "max_upload_bytes": 200 * 2**20, "cors_origins": (),
+            "max_upload_bytes": 200 * 2**20, "cors_origins": (), "stream_hosts": (),
         }
     ]  # fmt: skip
     monkeypatch.delenv("STUDIO_TOKEN")
@@ -574,7 +574,7 @@ def test_api_command_calls_serve_with_its_options(monkeypatch, tmp_path, capsys)
     assert _run(capsys, "api", *argv)[0] == 0
     assert calls[-1] == {
         "host": "127.0.0.1", "port": 8000, "token": "t", "max_upload_bytes": 2**20,
-        "cors_origins": ("http://localhost:5173",),
+        "cors_origins": ("http://localhost:5173",), "stream_hosts": (),
     }  # fmt: skip
     code, _, err = _run(capsys, "api", "--max-upload-mb", "0")
     assert code == 2

@@ -28,6 +28,11 @@ from studio.hub import DEFAULT_MAX_UPLOAD_BYTES, Hub
 UPLOAD_PATHS = re.compile(r"^/api/sessions/(import|[^/]+/recordings(/[^/]+/video)?)$")
 #: Limit of every other request body (JSON).
 JSON_LIMIT = 4 * 2**20
+#: JSON bodies that may be larger: a kinesthetic demonstration of up to 100 000 samples of
+#: 8 numbers (about 200 bytes each as JSON at full precision).
+LARGE_JSON_PATHS: tuple[tuple[re.Pattern[str], int], ...] = (
+    (re.compile(r"^/api/sessions/[^/]+/arm/kinesthetic$"), 32 * 2**20),
+)
 #: Room for the multipart framing around an upload of the configured size.
 MULTIPART_SLACK = 64 * 2**10
 
@@ -101,6 +106,7 @@ def create_app(
         upload_limit=max_upload_bytes + MULTIPART_SLACK,
         upload_paths=UPLOAD_PATHS,
         upload_shown=max_upload_bytes,
+        path_limits=LARGE_JSON_PATHS,
     )
     if token is not None:
         app.add_middleware(TokenAuth, token=token)

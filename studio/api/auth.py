@@ -298,6 +298,8 @@ class BodyLimit:
 
     ``upload_limit`` applies to paths matching ``upload_paths``, ``limit`` to the others;
     ``upload_shown`` is the upload limit messages name (without the multipart framing's room).
+    ``path_limits`` ``[(pattern, limit)]`` come first: a JSON body that may be larger (a
+    kinesthetic demonstration's 100 000 samples).
     """
 
     def __init__(
@@ -308,8 +310,10 @@ class BodyLimit:
         upload_limit: int,
         upload_paths: re.Pattern[str],
         upload_shown: int | None = None,
+        path_limits: tuple[tuple[re.Pattern[str], int], ...] = (),
     ) -> None:
         self.app = app
+        self.path_limits = tuple(path_limits)
         self.limit = limit
         self.upload_limit = upload_limit
         self.upload_paths = upload_paths
@@ -319,9 +323,14 @@ class BodyLimit:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
-        upload = bool(self.upload_paths.match(scope.get("path", "")))
+        path = scope.get("path", "")
+        upload = bool(self.upload_paths.match(path))
         limit = self.upload_limit if upload else self.limit
         shown = human_bytes(self.upload_shown if upload else self.limit)
+        for pattern, special in self.path_limits:
+            if pattern.match(path):
+                limit, shown = special, human_bytes(special)
+                break
         for k, v in scope.get("headers", []):
             if k.lower() == b"content-length":
                 try:

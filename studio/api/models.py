@@ -11,11 +11,18 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 from pydantic_core import PydanticCustomError
 
-from studio.hub import JOB_STATUSES
+from studio.hub import JOB_KINDS, JOB_STATUSES, MAX_JOINT_SAMPLES, MAX_STREAM_S
 from studio.pipeline.params import NAMESPACES, Params, Span
 
 __all__ = [
     "PATCH_SCHEMA",
+    "ArmDemoView",
+    "ArmDemosView",
+    "ArmFramesView",
+    "ArmLearnedView",
+    "ArmPcaView",
+    "ArmRunView",
+    "CorrectRequest",
     "CreateSession",
     "DemoView",
     "DemosUpdate",
@@ -25,6 +32,8 @@ __all__ = [
     "Example",
     "Health",
     "JobView",
+    "Keyframe",
+    "KinestheticRequest",
     "LearnedView",
     "ModelSelectionView",
     "RecordingAdded",
@@ -33,6 +42,7 @@ __all__ = [
     "RunView",
     "SessionSummary",
     "SessionView",
+    "StreamRequest",
     "VideoView",
 ]
 
@@ -116,7 +126,10 @@ class RecordingVideo(BaseModel):
 class RecordingView(BaseModel):
     id: str
     name: str
-    kind: Literal["recording", "trajectory"]
+    kind: Literal["recording", "trajectory", "joints"] = Field(
+        description="a recording, a floor-path table, or an arm session's joint table (a "
+        "kinesthetic demonstration)"
+    )
     size: int = Field(ge=0, description="bytes")
     sha256: str
     video: RecordingVideo | None = Field(None, description="its colour video, if it has one")
@@ -195,7 +208,7 @@ class DemosUpdate(BaseModel):
 
 class RecordingAdded(BaseModel):
     recording: RecordingView
-    demos: DemosView
+    demos: DemosView | ArmDemosView
 
 
 class SkillReport(_Out):
@@ -250,12 +263,183 @@ class RunView(_Out):
     samples: int
 
 
+# -- arm sessions ---------------------------------------------------------------------------------
+
+#: A finite number (JSON has no NaN; Python's reader takes ``NaN`` and ``Infinity``: refused).
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+#: Seven joint angles, right_j0..right_j6 [rad].
+Joints = Annotated[list[Finite], Field(min_length=7, max_length=7)]
+#: Seven joint angles or null (a frame that cannot be mapped).
+JointsOrNull = Annotated[list[float | None], Field(min_length=7, max_length=7)]
+
+
+class ArmDemoView(_Out):
+    """One demonstration of an arm session: a source (``RID/0``) with its valid frames."""
+
+    id: str = Field(description="RECORDING_ID/0 (each source is one demonstration)")
+    recording: str
+    origin: Literal["vision", "kinesthetic"]
+    gesture: str
+    selected: bool
+    frames: int = Field(ge=0, description="frames considered")
+    valid: int = Field(ge=0, description="frames kept")
+    valid_fraction: float = Field(ge=0.0, le=1.0)
+    dropped: dict[str, int] = Field(description="frames dropped by reason (tracking, limits...)")
+    t: list[float] = Field(description="(n,) s of the valid frames")
+    q: list[Joints] = Field(description="(n, 7) rad, right_j0..right_j6")
+
+
+class ArmDemosView(BaseModel):
+    """An arm session's demonstrations (``demos`` of its snapshot)."""
+
+    demos: list[ArmDemoView]
+    errors: dict[str, str] = Field(description="recording id -> why it gave no demonstration")
+    boundaries: dict[str, Any] = Field(description="always empty: a source is one demonstration")
+    excluded: list[str]
+
+
+class ArmPcaView(_Out):
+    """The PCA plane the GMM was learnt in: demonstrations and the mean projected on it."""
+
+    mean: list[float] = Field(description="(7,) rad, the joint angles' mean")
+    components: list[list[float]] = Field(description="(P, 7) the principal directions")
+    demo_ids: list[str]
+    demos: list[list[list[float]]] = Field(description="per demonstration (n, P) points")
+    path: list[list[float]] = Field(description="(M, P) the GMR mean in the plane")
+
+
+class ArmLearnedView(_Out):
+    """An arm session's learned gesture: the generalised joint trajectory with its band."""
+
+    kind: Literal["arm"]
+    params: Params
+    stale: bool
+    gesture: str
+    gestures: list[str]
+    n_components: int
+    pca_variance_kept: float
+    rms_joint_error_rad: list[float] = Field(description="(7,) per joint, against the demos")
+    ee_error_cm: float = Field(description="mean flange distance to the demonstrations")
+    duration_s: float
+    demos: list[str] = Field(description="the demonstration ids learnt from")
+    t: list[float] = Field(description="(M,) s")
+    q: list[list[float]] = Field(description="(M, 7) rad: what the arm plays (within limits)")
+    mean: list[list[float]] = Field(description="(M, 7) rad: the GMR mean as learnt")
+    band: list[list[float]] = Field(description="(M, 7) rad: 2 sigma per joint")
+    pca: ArmPcaView | None = Field(description="null when learnt in full 7-D")
+
+
+class ArmRunView(_Out):
+    """An arm session's reproduction on the simulated Sawyer, with its whole series."""
+
+    kind: Literal["arm"]
+    params: Params
+    stale: bool
+    summary: dict[str, Any] = Field(
+        description="gesture, duration_s, samples, within_limits, max_velocity_fraction, "
+        "rms_joint_error_rad, ee_error_cm"
+    )
+    samples: int = Field(ge=0)
+    t: list[float] = Field(description="(K,) s")
+    q: list[list[float]] = Field(description="(K, 7) rad")
+    ee: list[list[float]] = Field(description="(K, 3) m, the flange in Sawyer's base frame")
+
+
+class ArmFramesView(BaseModel):
+    """Every frame of an arm session's recording as Sawyer joints (for scrubbing)."""
+
+    recording: str
+    frames: int = Field(ge=0)
+    valid: int = Field(ge=0)
+    t: list[float] = Field(description="(T,) s on the recording's clock")
+    q: list[JointsOrNull] = Field(description="(T, 7) rad; null where the frame does not map")
+    reason: list[str] = Field(description='(T,) why each frame is dropped; "" kept')
+
+
+class KinestheticRequest(BaseModel):
+    """``POST .../arm/kinesthetic``: a joint trajectory recorded by moving the arm."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    t: list[Finite] = Field(
+        min_length=2, max_length=MAX_JOINT_SAMPLES, description="(n,) s, strictly increasing"
+    )
+    q: list[Joints] = Field(
+        min_length=2,
+        max_length=MAX_JOINT_SAMPLES,
+        description="(n, 7) rad, right_j0..right_j6, inside Sawyer's limits",
+    )
+    gesture: str | None = Field(
+        None, min_length=1, max_length=64, description="its gesture (default: the one shown)"
+    )
+
+    @field_validator("q")
+    @classmethod
+    def _one_per_time(cls, v: list[list[float]], info: Any) -> list[list[float]]:
+        t = info.data.get("t")
+        if t is not None and len(t) != len(v):
+            raise PydanticCustomError(
+                "length_mismatch",
+                "one row of 7 angles per time: {n} times, {m} rows",
+                {"n": len(t), "m": len(v)},
+            )
+        return v
+
+
+class Keyframe(BaseModel):
+    """A pose the operator set on the paused reproduction."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    t: Finite = Field(description="s, on the learned trajectory's clock")
+    q: Joints = Field(description="(7,) rad")
+
+
+class CorrectRequest(BaseModel):
+    """``POST .../arm/correct``: the learned trajectory bent through the keyframes."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    keyframes: list[Keyframe] = Field(min_length=1, max_length=1000)
+    width_s: Finite = Field(
+        0.8, gt=0.0, le=60.0, description="half-width of each keyframe's raised-cosine window"
+    )
+
+
+class StreamRequest(BaseModel):
+    """``POST .../stream``: the joint angles over UDP, one JSON datagram per sample."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    host: str = Field(
+        "127.0.0.1",
+        min_length=1,
+        max_length=253,
+        description="loopback unless the server allows more (--stream-to)",
+    )
+    port: int = Field(9000, ge=1, le=65535)
+    rate_hz: Finite = Field(100.0, ge=1.0, le=1000.0, description="datagrams per second")
+    duration_s: Finite | None = Field(
+        None,
+        ge=0.0,
+        le=MAX_STREAM_S,
+        description="how long to send (the last sample held); default the trajectory's length",
+    )
+    source: Literal["learned", "recording"] = Field(
+        "learned", description="the learned trajectory, or a recording's valid frames"
+    )
+    recording: str | None = Field(
+        None, max_length=64, description="the recording (source recording; default the first)"
+    )
+
+
 class JobView(BaseModel):
-    """A tracking job (``POST .../track``)."""
+    """A job: a tracked run (``POST .../track``), an arm session's reproduction
+    (``POST .../run``) or a UDP stream (``POST .../stream``; ``result`` its report)."""
 
     id: str
     session: str
-    kind: Literal["track"]
+    kind: Literal[tuple(JOB_KINDS)]  # type: ignore[valid-type]
     status: Literal[tuple(JOB_STATUSES)]  # type: ignore[valid-type]
     progress: float = Field(ge=0.0, le=1.0)
     step: int = Field(ge=0)
@@ -284,10 +468,15 @@ class SessionView(BaseModel):
     saved: bool = Field(description="whether this state is in the store")
     params: Params
     recordings: list[RecordingView]
-    demos: DemosView
-    learned: LearnedView | None
-    run: RunView | None
-    job: JobView | None = Field(description="the latest track job")
+    demos: DemosView | ArmDemosView = Field(description="ArmDemosView for an arm session")
+    learned: LearnedView | ArmLearnedView | None = Field(
+        description="ArmLearnedView for an arm session"
+    )
+    run: RunView | ArmRunView | None
+    job: JobView | None = Field(description="the latest track (or reproduce) job")
+    stream: JobView | None = Field(
+        None, description="the latest UDP stream job of an arm session (POST .../stream)"
+    )
 
 
 class ModelSelectionView(BaseModel):

@@ -22,6 +22,11 @@ from starlette.concurrency import run_in_threadpool
 from studio import __version__
 from studio.api.models import (
     PATCH_SCHEMA,
+    ArmDemosView,
+    ArmDemoView,
+    ArmFramesView,
+    ArmLearnedView,
+    CorrectRequest,
     CreateSession,
     DemosUpdate,
     DemosView,
@@ -29,12 +34,14 @@ from studio.api.models import (
     Example,
     Health,
     JobView,
+    KinestheticRequest,
     LearnedView,
     ModelSelectionView,
     RecordingAdded,
     RecordingView,
     SessionSummary,
     SessionView,
+    StreamRequest,
     VideoView,
 )
 from studio.api.sse import Streams, event_stream
@@ -375,7 +382,7 @@ def make_router(hub: Hub, streams: Streams, *, keepalive_s: float = 15.0) -> API
 
     @r.get(
         "/sessions/{session_id}/demos",
-        response_model=DemosView,
+        response_model=DemosView | ArmDemosView,
         responses=_errors(404, 409),
         tags=["demos"],
     )
@@ -384,7 +391,7 @@ def make_router(hub: Hub, streams: Streams, *, keepalive_s: float = 15.0) -> API
 
     @r.put(
         "/sessions/{session_id}/demos",
-        response_model=DemosView,
+        response_model=DemosView | ArmDemosView,
         responses=_errors(400, 404, 409, 413, 422),
         tags=["demos"],
     )
@@ -445,12 +452,16 @@ def make_router(hub: Hub, streams: Streams, *, keepalive_s: float = 15.0) -> API
 
     @r.post(
         "/sessions/{session_id}/learn",
-        response_model=LearnedView,
+        response_model=LearnedView | ArmLearnedView,
         responses=_errors(404, 409, 422),
         tags=["learning"],
     )
     async def learn(session_id: SessionId) -> Any:
-        """Learn the skill (if the parameters changed): summary, path and band."""
+        """Learn the skill (if the parameters changed): summary, path and band.
+
+        An arm session: the gesture's generalised joint trajectory (``t``, ``q``, ``mean``,
+        ``band`` per joint) and its PCA plane (``ArmLearnedView``).
+        """
         await opened(session_id)
         return await _wait(hub.learn(session_id))
 
@@ -479,6 +490,106 @@ def make_router(hub: Hub, streams: Streams, *, keepalive_s: float = 15.0) -> API
         return JSONResponse(
             job.view(), status_code=202, headers={"Location": f"/api/jobs/{job.id}"}
         )
+
+    @r.post(
+        "/sessions/{session_id}/run",
+        status_code=202,
+        response_model=JobView,
+        responses=_errors(404, 409),
+        tags=["tracking"],
+    )
+    async def run(session_id: SessionId) -> JSONResponse:
+        """Run the learned skill: an arm session's reproduction on the simulated Sawyer (a job
+        of kind ``reproduce``), a mobile session's tracked run (as ``POST .../track``)."""
+        await opened(session_id)
+        job = hub.track(session_id)
+        return JSONResponse(
+            job.view(), status_code=202, headers={"Location": f"/api/jobs/{job.id}"}
+        )
+
+    # -- arm sessions ---------------------------------------------------------------------------
+
+    @r.get(
+        "/sessions/{session_id}/recordings/{recording_id}/arm",
+        response_model=ArmFramesView,
+        responses=_errors(404, 409),
+        tags=["arm"],
+    )
+    async def arm_frames(session_id: SessionId, recording_id: RecordingId) -> Any:
+        """Every frame of an arm session's recording as Sawyer joint angles, with why each
+        dropped frame is dropped (for scrubbing); 409 on a mobile session."""
+        await opened(session_id)
+        return await _queued(hub.arm_frames, session_id, recording_id)
+
+    @r.post(
+        "/sessions/{session_id}/arm/kinesthetic",
+        status_code=201,
+        response_model=ArmDemoView,
+        responses=_errors(400, 404, 409, 413, 422),
+        tags=["arm"],
+    )
+    async def add_kinesthetic(session_id: SessionId, body: KinestheticRequest) -> Any:
+        """Add a kinesthetic demonstration (a joint trajectory, embedded as a joints table);
+        pooled with the vision ones for learning. 422 naming the field for a bad shape, a time
+        that does not increase or an angle outside Sawyer's limits; 409 on a mobile session."""
+        await opened(session_id)
+        return await _queued(hub.add_kinesthetic, session_id, body.t, body.q, body.gesture)
+
+    @r.post(
+        "/sessions/{session_id}/arm/correct",
+        status_code=201,
+        response_model=ArmDemoView,
+        responses=_errors(400, 404, 409, 413, 422),
+        tags=["arm"],
+    )
+    async def correct(session_id: SessionId, body: CorrectRequest) -> Any:
+        """The kinesthetic correction: the learned trajectory moved through the keyframes
+        (each with a raised-cosine window of half-width ``width_s``), kept inside Sawyer's
+        limits, added as a kinesthetic demonstration of the learned gesture."""
+        await opened(session_id)
+        keys = [(k.t, k.q) for k in body.keyframes]
+        return await _queued(hub.correct, session_id, keys, body.width_s)
+
+    @r.post(
+        "/sessions/{session_id}/stream",
+        status_code=202,
+        response_model=JobView,
+        responses=_errors(400, 404, 409, 413, 422),
+        tags=["arm"],
+    )
+    async def start_stream(session_id: SessionId, body: StreamRequest | None = None) -> Any:
+        """Stream the joint angles over UDP (one JSON datagram per sample, ``docs/arm.md``): a
+        job of kind ``stream``; ``"stream"`` events carry the datagram count. Loopback only
+        unless the server was started with ``--stream-to HOST[:PORT]`` (422 field ``host``);
+        409 when the session streams already, and on a mobile session."""
+        await opened(session_id)
+        body = body or StreamRequest()
+        job = await run_in_threadpool(
+            lambda: hub.start_stream(
+                session_id,
+                host=body.host,
+                port=body.port,
+                rate_hz=body.rate_hz,
+                duration_s=body.duration_s,
+                source=body.source,
+                recording=body.recording,
+            )
+        )
+        return JSONResponse(
+            job.view(), status_code=202, headers={"Location": f"/api/jobs/{job.id}"}
+        )
+
+    @r.delete(
+        "/sessions/{session_id}/stream",
+        response_model=JobView,
+        responses=_errors(404, 409),
+        tags=["arm"],
+    )
+    async def stop_stream(session_id: SessionId) -> Any:
+        """Stop the session's stream; answers once it has stopped (409 when none runs)."""
+        await opened(session_id)
+        job = await run_in_threadpool(hub.stop_stream, session_id)
+        return job.view()
 
     @r.get("/jobs/{job_id}", response_model=JobView, responses=_errors(404), tags=["tracking"])
     async def get_job(job_id: Annotated[str, Path()]) -> Any:

@@ -136,19 +136,25 @@ def serve(
     max_upload_bytes: int = DEFAULT_MAX_UPLOAD_BYTES,
     cors_origins: Sequence[str] = (),
     log_level: str = "info",
+    stream_hosts: Sequence[str] = (),
 ) -> None:
     """``studio api``: serve the API until Ctrl+C or SIGTERM, then save everything and return.
 
     ``token`` defaults to ``$STUDIO_TOKEN``. Off loopback without a token, and on a port that
     cannot be bound, this raises a one-line :class:`~studio.errors.ConfigError` before anything
     starts. Prints one line with the address, the docs address, the store and whether a token
-    is needed; logs one line per request (logger ``studio.api``) to stderr.
+    is needed; logs one line per request (logger ``studio.api``) to stderr. ``stream_hosts``:
+    destinations besides loopback an arm session's UDP stream may go to (``--stream-to``).
     """
     token = check_token(token if token is not None else os.environ.get("STUDIO_TOKEN"))
     check_bind(host, token)
     sock = bind_socket(host, port)
     try:
-        hub = Hub(Path(store) if store is not None else None, max_upload_bytes=max_upload_bytes)
+        hub = Hub(
+            Path(store) if store is not None else None,
+            max_upload_bytes=max_upload_bytes,
+            stream_hosts=stream_hosts,
+        )
     except BaseException:
         sock.close()
         raise

@@ -1,6 +1,6 @@
 """Joint angles to a robot bridge over UDP, one datagram per sample, at a held rate.
 
-The second seed system (Ogenyi, Ju and Liu, "An Intuitive Robot Learning from Human
+The arm paper's system (Ogenyi, Ju and Liu, "An Intuitive Robot Learning from Human
 Demonstration") sends the joint angles computed on the Kinect PC to the Sawyer over UDP. Here a
 joint trajectory is resampled to the stream's rate, kept inside the joint's position and velocity
 limits, and sent one sample per datagram as JSON::

@@ -22,6 +22,23 @@ so that they read back bit for bit (Python's shortest round-trip ``repr``):
 - ``metrics.csv``: ``key,value``: the run's metrics (the keys of ``studio track --json``),
   each value as JSON (a number, ``null``, a string in quotes, a list).
 
+An arm session (``Session.kind == "arm"``: :mod:`studio.pipeline.arm`) has its own files
+(:data:`ARM_CSV_FILES`; its results are the learned gesture and its reproduction,
+:meth:`Session.reproduce`), joint ``i`` being Sawyer's ``right_j{i}``:
+
+- ``demonstrations.csv``: ``demo_id,origin,gesture,t,q0..q6``: the valid frames of every selected
+  demonstration, of every gesture (origin ``vision`` or ``kinesthetic``; ``t`` s, the time
+  stamps the valid frames kept; ``q`` rad).
+- ``learned_trajectory.csv``: ``t,q0..q6,mean0..mean6,band0..band6``: the shown gesture's
+  learned trajectory (``q``: what the arm plays, the GMR mean clipped and rate-limited into
+  Sawyer's limits; ``mean``: the GMR mean as learnt, the band's centre; ``band`` the ±2σ
+  half-width 2·sqrt(diag Σ); all rad).
+- ``reproduction.csv``: :data:`studio.pipeline.arm.ARM_RUN_SERIES` (t s, q rad, the flange's
+  ``ee_x, ee_y, ee_z`` m in Sawyer's base frame).
+- ``metrics.csv``: ``key,value``: ``demos.*`` (frames, valid, valid fraction and drops by
+  reason over every source: ``studio run``'s figures), ``learning.*`` (the learning report),
+  ``reproduction.*`` (the reproduction's summary), values as JSON.
+
 :func:`export_zip` holds those files and a ``README.txt`` that says what they are; its members
 have a fixed time (1980-01-01) and order.
 
@@ -49,12 +66,41 @@ from studio.pipeline.core import jsonable
 if TYPE_CHECKING:
     from studio.session import LearnedResult, RunResult, Session
 
-__all__ = ["CSV_FILES", "ZIP_FILES", "ensure_results", "export_csv", "export_zip", "html_report"]
+__all__ = [
+    "ARM_CSV_FILES",
+    "ARM_ZIP_FILES",
+    "CSV_FILES",
+    "ZIP_FILES",
+    "ensure_results",
+    "export_csv",
+    "export_zip",
+    "html_report",
+]
 
 #: The files of :func:`export_csv`, in order (``run.csv`` and ``metrics.csv`` only with a run).
 CSV_FILES: tuple[str, ...] = ("demonstrations.csv", "learned_path.csv", "run.csv", "metrics.csv")
 #: The members of :func:`export_zip`, in order.
 ZIP_FILES: tuple[str, ...] = (*CSV_FILES, "README.txt")
+#: The files of :func:`export_csv` for an arm session, in order (``learned_trajectory.csv`` and
+#: ``metrics.csv`` only with a learned gesture, ``reproduction.csv`` only with a reproduction).
+ARM_CSV_FILES: tuple[str, ...] = (
+    "demonstrations.csv",
+    "learned_trajectory.csv",
+    "reproduction.csv",
+    "metrics.csv",
+)
+#: The members of :func:`export_zip` for an arm session, in order.
+ARM_ZIP_FILES: tuple[str, ...] = (*ARM_CSV_FILES, "README.txt")
+#: Sawyer's joints as the arm files name them (``q{i}`` is ``right_j{i}``) and what each turns.
+_ARM_JOINTS: tuple[tuple[str, str], ...] = (
+    ("right_j0", "base yaw"),
+    ("right_j1", "shoulder pitch"),
+    ("right_j2", "upper-arm roll"),
+    ("right_j3", "elbow"),
+    ("right_j4", "forearm roll"),
+    ("right_j5", "wrist pitch"),
+    ("right_j6", "hand roll"),
+)
 
 #: Distinct colours of the demonstrations (Tableau 10, colour-blind friendly enough).
 PALETTE: tuple[str, ...] = (
@@ -78,11 +124,15 @@ _MAX_POINTS = 1500
 
 
 def ensure_results(session: Session) -> tuple[LearnedResult, RunResult]:
-    """The session's learned path and run, current (computed when missing or not current)."""
+    """The session's learned path and run, current (computed when missing or not current); an
+    arm session's learned gesture and its reproduction."""
     if not session.learned_is_current():
         session.learn()
     if not session.run_is_current():
-        session.track()
+        if session.kind == "arm":
+            session.reproduce()
+        else:
+            session.track()
     assert session.learned is not None and session.run is not None
     return session.learned, session.run
 
@@ -123,7 +173,12 @@ def export_csv(session: Session, *, compute: bool = True) -> dict[str, bytes]:
     ------
     DataError
         The session holds no selected demonstration (nothing to export or learn).
+
+    An arm session gives :data:`ARM_CSV_FILES` (module docstring); its errors are those of
+    :meth:`Session.learn` on it (e.g. :class:`~studio.errors.ConfigError`: nothing to learn).
     """
+    if session.kind == "arm":
+        return _arm_csv(session, compute)
     learned, run = _results(session, compute)
     demos = session.pipeline.demonstrations()
     files: dict[str, bytes] = {}
@@ -173,14 +228,7 @@ def _json_cell(value: Any) -> str:
 
 
 def _readme(session: Session, names: Iterable[str]) -> bytes:
-    what = {
-        "demonstrations.csv": "the selected demonstrations in the workspace frame: demo_id, t "
-        "(s from each one's start), x, y (m)",
-        "learned_path.csv": "the learned path: t (s), x, y (m), band_major_m (1 sigma half-width "
-        "of the GMR band along its major axis, m), cov_xx, cov_xy, cov_yy (m^2)",
-        "run.csv": "the tracked run's time series (SI units, angles in rad)",
-        "metrics.csv": "the run's metrics (the keys of `studio track --json`), values as JSON",
-    }
+    what = _ARM_README if session.kind == "arm" else _README
     lines = [
         f"LfD Studio {__version__} export of the session {session.name!r}.",
         "Comma-separated, one header line; numbers read back bit for bit; empty cells: "
@@ -189,6 +237,41 @@ def _readme(session: Session, names: Iterable[str]) -> bytes:
         *(f"{n}: {what[n]}." for n in names if n in what),
     ]
     return ("\n".join(lines) + "\n").encode("utf-8")
+
+
+#: What each exported file of a mobile session holds (the README's lines).
+_README: dict[str, str] = {
+    "demonstrations.csv": "the selected demonstrations in the workspace frame: demo_id, t "
+    "(s from each one's start), x, y (m)",
+    "learned_path.csv": "the learned path: t (s), x, y (m), band_major_m (1 sigma half-width "
+    "of the GMR band along its major axis, m), cov_xx, cov_xy, cov_yy (m^2)",
+    "run.csv": "the tracked run's time series (SI units, angles in rad)",
+    "metrics.csv": "the run's metrics (the keys of `studio track --json`), values as JSON",
+}
+
+#: What each exported file of an arm session holds (the README's lines).
+_ARM_README: dict[str, str] = {
+    "demonstrations.csv": "the valid frames of every selected demonstration, of every gesture, "
+    "in Sawyer's joints: demo_id (RECORDING/0), origin (vision: a Kinect recording mapped onto "
+    "Sawyer by the arm chain; kinesthetic: a joint table, the robot's own poses), gesture, t "
+    "(s, the time stamps the valid frames kept: invalid frames are dropped, not filled), "
+    "q0..q6 (right_j0..right_j6, rad)",
+    "learned_trajectory.csv": "the shown gesture's learned joint trajectory (GMM/GMR over "
+    "normalised time, over the demonstrations' mean duration): t (s from its start), q0..q6 "
+    "(rad, what the arm plays: the GMR mean clipped to Sawyer's joint limits and rate-limited "
+    "to its velocity limits), mean0..mean6 (rad, the GMR mean as learnt: the band's centre), "
+    "band0..band6 (rad, the 2 sigma half-width of the band, 2*sqrt of the GMR covariance's "
+    "diagonal: the band drawn is mean +- band)",
+    "reproduction.csv": "the simulated Sawyer playing the learned trajectory: t (s), q0..q6 "
+    "(right_j0..right_j6, rad), ee_x, ee_y, ee_z (the flange, right_hand, in Sawyer's base "
+    "frame by forward kinematics, m)",
+    "metrics.csv": "key,value, values as JSON: demos.* over every source (frames, valid frames, "
+    "valid_fraction, dropped: frames dropped by reason), learning.* (the learning report: "
+    "gesture, n_components K, pca_variance_kept as a fraction, rms_joint_error_rad per joint "
+    "j0..j6 in rad, ee_error_cm the mean flange distance to the demonstrations in cm, "
+    "duration_s, demos learned from), reproduction.* (within_limits, max_velocity_fraction: "
+    "the fastest joint's speed over its limit, samples, ...)",
+}
 
 
 def export_zip(session: Session, *, compute: bool = True) -> bytes:
@@ -207,6 +290,77 @@ def export_zip(session: Session, *, compute: bool = True) -> bytes:
 
 
 # ---------------------------------------------------------------------------------------------
+# An arm session's files
+# ---------------------------------------------------------------------------------------------
+
+_Q = tuple(f"q{i}" for i in range(7))
+
+
+def _arm_validity(view: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """``frames``, ``valid``, ``valid_fraction``, ``dropped`` (by reason) over ``view``'s
+    demonstrations (entries of :func:`~studio.pipeline.arm.arm_demos_view`)."""
+    frames = sum(d["frames"] for d in view)
+    valid = sum(d["valid"] for d in view)
+    dropped: dict[str, int] = {}
+    for d in view:
+        for reason, n in d["dropped"].items():
+            dropped[reason] = dropped.get(reason, 0) + n
+    return {
+        "frames": frames,
+        "valid": valid,
+        "valid_fraction": valid / frames if frames else 0.0,
+        "dropped": dropped,
+    }
+
+
+def _arm_metrics(
+    view: Sequence[dict[str, Any]], learned: LearnedResult, run: RunResult | None
+) -> list[tuple[str, Any]]:
+    """The rows of an arm session's ``metrics.csv``: ``demos.*``, ``learning.*``,
+    ``reproduction.*`` (module docstring)."""
+    rows = [(f"demos.{k}", v) for k, v in _arm_validity(view).items()]
+    rows += [(f"learning.{k}", v) for k, v in learned.report.items()]
+    if run is not None:
+        rows += [(f"reproduction.{k}", v) for k, v in run.summary.items()]
+    return rows
+
+
+def _arm_csv(session: Session, compute: bool) -> dict[str, bytes]:
+    """:func:`export_csv` of an arm session (:data:`ARM_CSV_FILES`)."""
+    from studio.pipeline.arm import arm_demos_view
+
+    learned, run = _results(session, compute)
+    view = arm_demos_view(session.pipeline)
+    files: dict[str, bytes] = {}
+    files["demonstrations.csv"] = _csv(
+        ("demo_id", "origin", "gesture", "t", *_Q),
+        (
+            (d["id"], d["origin"], d["gesture"], t, *q)
+            for d in view
+            if d["selected"]
+            for t, q in zip(d["t"], d["q"], strict=True)
+        ),
+    )
+    if learned is not None:
+        plan = learned.plan
+        cols = [plan.t, *plan.q.T, *plan.mean.T, *plan.band.T]
+        files["learned_trajectory.csv"] = _csv(
+            ("t", *_Q, *(f"mean{i}" for i in range(7)), *(f"band{i}" for i in range(7))),
+            zip(*cols, strict=True),
+        )
+    if run is not None:
+        from studio.pipeline.arm import ARM_RUN_SERIES
+
+        cols = [np.asarray(run.series[k], float) for k in ARM_RUN_SERIES]
+        files["reproduction.csv"] = _csv(ARM_RUN_SERIES, zip(*cols, strict=True))
+    if learned is not None:
+        files["metrics.csv"] = _csv(
+            ("key", "value"), ((k, _json_cell(v)) for k, v in _arm_metrics(view, learned, run))
+        )
+    return files
+
+
+# ---------------------------------------------------------------------------------------------
 # SVG plots
 # ---------------------------------------------------------------------------------------------
 
@@ -222,6 +376,7 @@ class _Line:
     width: float = 1.5
     dash: str = ""
     marker: bool = False  #: dots at the ends (start filled, end hollow)
+    opacity: float = 1.0  #: below 1: drawn faint (the arm's demonstrations behind the mean)
 
 
 @dataclass(frozen=True)
@@ -254,8 +409,8 @@ def _nice_ticks(lo: float, hi: float, n: int = 6) -> list[float]:
 def _tick_label(v: float, ticks: Sequence[float]) -> str:
     step = abs(ticks[1] - ticks[0]) if len(ticks) > 1 else abs(v) or 1.0
     decimals = max(0, -math.floor(math.log10(step) + 1e-9)) if step < 1 else 0
-    if step < 1 and abs(step * 10**decimals - round(step * 10**decimals)) > 1e-6:
-        decimals += 1
+    if abs(step * 10**decimals - round(step * 10**decimals)) > 1e-6:
+        decimals += 1  # a 2.5 or 0.25 step: one more digit (else 7.5 would read "8")
     return f"{v:.{decimals}f}"
 
 
@@ -367,6 +522,8 @@ def svg_plot(
     for ln in lines:
         x, y = _thin(np.asarray(ln.x, float), np.asarray(ln.y, float))
         dash = f' stroke-dasharray="{ln.dash}"' if ln.dash else ""
+        if ln.opacity < 1.0:
+            dash += f' stroke-opacity="{ln.opacity:g}"'
         out.append(
             f'<polyline points="{pts(x, y)}" fill="none" stroke="{ln.colour}" '
             f'stroke-width="{ln.width}" stroke-linejoin="round"{dash}/>'
@@ -381,12 +538,21 @@ def svg_plot(
     out.append("</g></svg>")
     legend = [(a.colour, a.label, "area") for a in areas if a.label]
     legend += [(ln.colour, ln.label, "line") for ln in lines if ln.label]
-    if legend:
-        out.append('<div class="legend">')
-        for colour, label, kind in legend:
-            out.append(f'<span><i class="{kind}" style="background:{colour}"></i>{e(label)}</span>')
-        out.append("</div>")
+    out += _legend(legend)
     return "\n".join(out)
+
+
+def _legend(items: Sequence[tuple[str, str, str]]) -> list[str]:
+    """A plot's legend: ``(colour, label, "line" | "area")`` each; nothing when empty."""
+    if not items:
+        return []
+    out = ['<div class="legend">']
+    for colour, label, kind in items:
+        out.append(
+            f'<span><i class="{kind}" style="background:{colour}"></i>{html.escape(label)}</span>'
+        )
+    out.append("</div>")
+    return out
 
 
 def _band_polygon(path: np.ndarray, cov: np.ndarray, k: float) -> tuple[np.ndarray, np.ndarray]:
@@ -473,9 +639,14 @@ def html_report(session: Session, *, compute: bool = True) -> str:
     Sections: sources, demonstrations (each in its own colour) with the learned path, its 2σ
     band and the robot's run; the run's lateral, heading and x/y errors over time; the
     learning summary, the run's metrics, and every parameter (those off their default marked).
-    """
-    from studio.pipeline import describe
 
+    An arm session's page (:func:`_arm_html`): sources, the demonstrations per gesture with
+    their validity, the learned joint trajectories with their 2σ band (one plot per joint, in
+    degrees, the demonstrations faint), the reproduction's flange path (top and side views),
+    the metrics, and the parameters the arm chain uses.
+    """
+    if session.kind == "arm":
+        return _arm_html(session, compute)
     try:
         learned, run = _results(session, compute)
         why_none = ""
@@ -492,26 +663,7 @@ def html_report(session: Session, *, compute: bool = True) -> str:
     else:
         demos_error = ""
 
-    body: list[str] = [
-        f"<h1>{e(session.name)}</h1>",
-        f'<p class="meta">LfD Studio session · created {e(session.created)} · modified '
-        f"{e(session.modified)} · studio {e(session.studio_version)} (report by studio "
-        f"{e(__version__)})</p>",
-        "<h2>Sources</h2>",
-        _table(
-            ("id", "file", "kind", "bytes", "SHA-256"),
-            (
-                (
-                    s.id,
-                    s.name,
-                    "demonstration table" if s.kind == "trajectory" else s.kind,
-                    s.size,
-                    s.sha256[:16] + "…",
-                )
-                for s in session.sources
-            ),
-        ),
-    ]
+    body: list[str] = _head(session)
 
     # -- the workspace plot ---------------------------------------------------------------------
     body.append("<h2>Demonstrations and learned path</h2>")
@@ -627,6 +779,43 @@ def html_report(session: Session, *, compute: bool = True) -> str:
             '<p class="note">n_components is the K chosen; band_max_m is the largest 1σ '
             "half-width of the band (the plot draws 2σ).</p>"
         )
+    body += _tail(session)
+    return _page(session, body, _CSS)
+
+
+def _head(session: Session) -> list[str]:
+    """The page's title, dates and sources table (every session kind)."""
+    e = html.escape
+    return [
+        f"<h1>{e(session.name)}</h1>",
+        f'<p class="meta">LfD Studio session · created {e(session.created)} · modified '
+        f"{e(session.modified)} · studio {e(session.studio_version)} (report by studio "
+        f"{e(__version__)})</p>",
+        "<h2>Sources</h2>",
+        _table(
+            ("id", "file", "kind", "bytes", "SHA-256"),
+            (
+                (s.id, s.name, _SOURCE_KINDS.get(s.kind, s.kind), s.size, s.sha256[:16] + "…")
+                for s in session.sources
+            ),
+        ),
+    ]
+
+
+#: How the sources table names a source's kind (others: as they are).
+_SOURCE_KINDS: dict[str, str] = {
+    "trajectory": "demonstration table",
+    "joints": "joint table (kinesthetic)",
+}
+
+
+def _tail(session: Session, groups: Sequence[str] | None = None) -> list[str]:
+    """The notes and the parameters (of ``groups`` only, when given; those off their default
+    marked)."""
+    from studio.pipeline import describe
+
+    e = html.escape
+    body: list[str] = []
     if session.notes:
         body.append("<h2>Notes</h2>")
         for key, text in session.notes.items():
@@ -640,15 +829,305 @@ def html_report(session: Session, *, compute: bool = True) -> str:
     prow, changed = [], []
     for name, meta in info.items():
         ns, field = name.split(".", 1)
+        if groups is not None and ns not in groups:
+            continue
         value = current[ns][field]
         prow.append((name, value, meta["default"], meta["description"]))
         changed.append(value != meta["default"])
     body.append(_table(("parameter", "value", "default", "meaning"), prow, changed=changed))
     body.append('<p class="note">Highlighted: changed from the default.</p>')
+    return body
 
+
+def _page(session: Session, body: Sequence[str], css: str) -> str:
+    """The self-contained page around ``body``."""
+    e = html.escape
     return (
         '<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
         '<meta name="viewport" content="width=device-width, initial-scale=1">\n'
-        f"<title>{e(session.name)} · LfD Studio report</title>\n<style>{_CSS}</style>\n"
+        f"<title>{e(session.name)} · LfD Studio report</title>\n<style>{css}</style>\n"
         "</head>\n<body>\n" + "\n".join(body) + "\n</body>\n</html>\n"
     )
+
+
+# ---------------------------------------------------------------------------------------------
+# An arm session's page
+# ---------------------------------------------------------------------------------------------
+
+#: Added to :data:`_CSS` on an arm session's page: small plots two to a row.
+_ARM_CSS = """
+h3 { font-size: 15px; margin: 18px 0 2px; }
+.grid2 { display: grid; grid-template-columns: 1fr 1fr; column-gap: 16px; }
+.grid2 svg.plot { margin-top: 6px; }
+"""
+#: The parameter groups an arm session's results depend on (``session.learn_params``).
+_ARM_GROUPS: tuple[str, ...] = ("recording", "demos", "arm")
+
+
+def _dropped(counts: dict[str, int]) -> str:
+    """``"untracked 2, velocity 17"``; ``"none"`` when nothing was dropped."""
+    return ", ".join(f"{r} {n}" for r, n in counts.items()) or "none"
+
+
+def _on_plan_time(t: Sequence[float], t0: float, duration: float) -> np.ndarray:
+    """A demonstration's times on the learned trajectory's: normalised s = (t − t₀)/(t_end − t₀)
+    (how :func:`studio.pipeline.arm.learn_arm` aligns them), stretched to the learned
+    duration."""
+    tt = np.asarray(t, dtype=np.float64)
+    span = tt[-1] - tt[0] if len(tt) > 1 else 0.0
+    u = (tt - tt[0]) / span if span > 0 else np.zeros_like(tt)
+    return t0 + u * duration
+
+
+def _arm_html(session: Session, compute: bool) -> str:
+    """:func:`html_report` of an arm session."""
+    from studio.pipeline.arm import arm_demos_view
+    from studio.robot.sawyer import load_sawyer
+
+    try:
+        learned, run = _results(session, compute)
+        why_none = ""
+    except StudioError as exc:  # nothing to learn from: the page says why
+        learned, run = _results(session, False)
+        why_none = " ".join(str(exc).split())
+    e = html.escape
+    errors: dict[str, str] = {}
+    view = arm_demos_view(session.pipeline, errors=errors)
+    plan = learned.plan if learned is not None else None
+    used = list(plan.demo_ids) if plan is not None else []
+    body = _head(session)
+
+    # -- the demonstrations, gesture by gesture -------------------------------------------------
+    body.append("<h2>Demonstrations</h2>")
+    gestures = list(dict.fromkeys(d["gesture"] for d in view))
+    for g in gestures:
+        members = [d for d in view if d["gesture"] == g]
+        shown = plan is not None and g == plan.gesture
+        body.append(f"<h3>Gesture {e(g)}{' (learned and shown)' if shown else ''}</h3>")
+        body.append(
+            _table(
+                (
+                    "demonstration",
+                    "origin",
+                    "frames",
+                    "valid",
+                    "valid [%]",
+                    "dropped (by reason)",
+                    "selected",
+                    "learned from",
+                ),
+                (
+                    (
+                        d["id"],
+                        d["origin"],
+                        d["frames"],
+                        d["valid"],
+                        100.0 * d["valid_fraction"],
+                        _dropped(d["dropped"]),
+                        d["selected"],
+                        (d["id"] in used) if shown else None,
+                    )
+                    for d in members
+                ),
+            )
+        )
+    for rid, msg in errors.items():
+        body.append(f'<p class="error">{e(rid)}: {e(msg)}</p>')
+    if why_none:
+        body.append(f'<p class="error">No results: {e(why_none)}</p>')
+    body.append(
+        '<p class="note">Only valid frames are kept: a frame is dropped for the first reason '
+        "that fails (untracked, short_vector, collinear, not_finite, ik_failed, joint_limit, "
+        "velocity: docs/arm.md). A demonstration with fewer than 10 valid frames is not learned "
+        "from.</p>"
+    )
+
+    # -- the learned joint trajectories ---------------------------------------------------------
+    colour = {did: PALETTE[i % len(PALETTE)] for i, did in enumerate(used)}
+    origin = {d["id"]: d["origin"] for d in view}
+    demos = [d for d in view if d["id"] in colour]
+    if plan is not None:
+        t = np.asarray(plan.t, dtype=np.float64)
+        t0, dur = float(t[0]), float(t[-1] - t[0])
+        on_t = {d["id"]: _on_plan_time(d["t"], t0, dur) for d in demos}
+        qd = {d["id"]: np.degrees(np.asarray(d["q"], dtype=np.float64)) for d in demos}
+        mean, band = np.degrees(plan.mean), np.degrees(plan.band)
+        q = np.degrees(plan.q)
+        clipped = bool(np.max(np.abs(plan.q - plan.mean)) > 1e-6)  # the limits changed it
+        rep = learned.report if learned is not None else {}
+        pca = rep.get("pca")
+        body.append(f"<h2>Learned joint trajectories: gesture {e(plan.gesture)}</h2>")
+        body.append(
+            f"<p>GMM/GMR over time with K = {plan.n_components} components "
+            + (
+                f"after PCA from 7-D to {pca}-D (variance kept "
+                f"{100.0 * plan.pca_variance_kept:.1f} %)"
+                if pca
+                else "in full 7-D"
+            )
+            + f", from {len(used)} demonstration{'s' if len(used) != 1 else ''}; "
+            f"{len(t)} samples over {dur:.2f} s.</p>"
+        )
+        items = [(colour[d["id"]], f"{d['id']} ({d['origin']})", "line") for d in demos] + [
+            (BAND_COLOUR, "GMR mean ± 2σ", "area"),
+            (PATH_COLOUR, "learned (played)", "line"),
+        ]
+        if clipped:
+            items.append((PATH_COLOUR, "GMR mean before the limits (dotted)", "line"))
+        body += _legend(items)
+        body.append('<div class="grid2">')
+        for j, (name, what) in enumerate(_ARM_JOINTS):
+            lines = [
+                _Line(
+                    on_t[did],
+                    qd[did][:, j],
+                    colour[did],
+                    width=1.0,
+                    dash="4 2" if origin[did] == "kinesthetic" else "",
+                    opacity=0.55,
+                )
+                for did in on_t
+            ]
+            if clipped:
+                lines.append(_Line(t, mean[:, j], PATH_COLOUR, width=1.2, dash="2 2"))
+            lines.append(_Line(t, q[:, j], PATH_COLOUR, width=2.0))
+            area = _Area(
+                np.r_[t, t[::-1]],
+                np.r_[mean[:, j] + band[:, j], (mean[:, j] - band[:, j])[::-1]],
+                BAND_COLOUR,
+            )
+            body.append(
+                svg_plot(
+                    lines,
+                    [area],
+                    xlabel="t [s]",
+                    ylabel=f"{name} [deg]",
+                    title=f"{name} · {what}",
+                    width=380,
+                    height=230,
+                    uid=f"joint{j}",
+                )
+            )
+        body.append("</div>")
+        body.append(
+            '<p class="note">Angles in degrees (the files: radians). Each demonstration is drawn '
+            "on its normalised time stretched to the learned duration (how they are aligned for "
+            "learning: by their start and end, no DTW); kinesthetic ones dashed. The band is "
+            "the GMR mean ± 2σ per joint.</p>"
+        )
+    elif not why_none:
+        body.append('<p class="note">No learned gesture in this session yet.</p>')
+
+    # -- the reproduction: the flange path --------------------------------------------------------
+    if run is not None:
+        s = run.series
+        g = e(str(run.summary.get("gesture", "")))
+        body.append(f"<h2>Reproduction on the simulated Sawyer: gesture {g}</h2>")
+        model = load_sawyer()
+        fk = {
+            d["id"]: model.forward(np.asarray(d["q"], dtype=np.float64))[:, -1, :3, 3]
+            for d in demos
+            if len(d["q"])
+        }
+        ee = np.column_stack([np.asarray(s[k], dtype=np.float64) for k in ("ee_x", "ee_y", "ee_z")])
+        body += _legend(
+            [(colour[did], f"{did} (flange by FK)", "line") for did in fk]
+            + [(ROBOT_COLOUR, "reproduction (start ●, end ○)", "line")]
+        )
+        body.append('<div class="grid2">')
+        for k, (axis, view_name) in enumerate(((1, "top view (x–y)"), (2, "side view (x–z)"))):
+            lines = [
+                _Line(p[:, 0], p[:, axis], colour[did], width=1.0, opacity=0.55)
+                for did, p in fk.items()
+            ]
+            lines.append(_Line(ee[:, 0], ee[:, axis], ROBOT_COLOUR, width=2.0, marker=True))
+            body.append(
+                svg_plot(
+                    lines,
+                    xlabel="x [m]",
+                    ylabel=f"{'yz'[k]} [m]",
+                    title=f"flange path, {view_name}",
+                    equal=True,
+                    width=380,
+                    height=330,
+                    uid=f"flange{'yz'[k]}",
+                )
+            )
+        body.append("</div>")
+        body.append(
+            '<p class="note">The flange (right_hand) in Sawyer\'s base frame, x forward, z up; '
+            "the demonstrations' by forward kinematics of their valid frames.</p>"
+        )
+    elif plan is not None and not why_none:
+        body.append('<p class="note">No reproduction in this session yet.</p>')
+
+    # -- the metrics ------------------------------------------------------------------------------
+    body.append("<h2>Metrics</h2>")
+    allv = _arm_validity(view)
+    rows: list[tuple[str, Any, str]] = [
+        ("frames (every source)", allv["frames"], "frames"),
+        ("valid (every source)", 100.0 * allv["valid_fraction"], "%"),
+    ]
+    rows += [(f"dropped: {r}", n, "frames") for r, n in allv["dropped"].items()]
+    if plan is not None and learned is not None:
+        rep = learned.report
+        gv = _arm_validity([d for d in view if d["gesture"] == plan.gesture])
+        rows += [
+            (f"valid (gesture {plan.gesture})", 100.0 * gv["valid_fraction"], "%"),
+            ("demonstrations learned from", len(used), ""),
+            ("GMM components K", plan.n_components, ""),
+            ("K requested", rep.get("n_components_requested"), ""),
+            ("PCA", f"{rep['pca']}-D" if rep.get("pca") else "none (full 7-D)", ""),
+            ("PCA variance kept", 100.0 * plan.pca_variance_kept, "%"),
+            ("flange error (mean distance to the demonstrations)", plan.ee_error_cm, "cm"),
+            ("duration", plan.duration_s, "s"),
+        ]
+    if run is not None:
+        sm = run.summary
+        rows += [
+            ("reproduction within Sawyer's limits", sm.get("within_limits"), ""),
+            (
+                "fastest joint (of its velocity limit)",
+                100.0 * float(sm.get("max_velocity_fraction", float("nan"))),
+                "%",
+            ),
+            ("reproduction samples", sm.get("samples"), ""),
+        ]
+    body.append(_table(("metric", "value", "unit"), rows))
+    if plan is not None:
+        rms = np.degrees(np.asarray(plan.rms_joint_error_rad, dtype=np.float64))
+        body.append(
+            _table(
+                (
+                    "joint",
+                    "turns",
+                    "RMS joint error [deg]",
+                    "largest 2σ [deg]",
+                    "learned min [deg]",
+                    "learned max [deg]",
+                ),
+                (
+                    (
+                        name,
+                        what,
+                        float(rms[j]),
+                        float(np.max(np.degrees(plan.band[:, j]))),
+                        float(np.min(np.degrees(plan.q[:, j]))),
+                        float(np.max(np.degrees(plan.q[:, j]))),
+                    )
+                    for j, (name, what) in enumerate(_ARM_JOINTS)
+                ),
+            )
+        )
+        body.append(
+            '<p class="note">RMS joint error and flange error: the learned trajectory against '
+            "each demonstration it was learned from, on normalised time; 2σ: the band's "
+            "half-width.</p>"
+        )
+
+    body += _tail(session, _ARM_GROUPS)
+    body.append(
+        '<p class="note">The parameters an arm session uses (floor, skill, plan and run belong '
+        "to the mobile robot's chain).</p>"
+    )
+    return _page(session, body, _CSS + _ARM_CSS)

@@ -300,6 +300,9 @@ class Studio:
         self._sub: Subscription | None = None
         self._sender = _Sender(self)
         self._wire()
+        from studio.ui.arm import ArmMode
+
+        self.arm = ArmMode(self)  # the Arm mode (arm sessions): its panels, scene and wiring
         self._subscribe(session_id)
         self._thread = threading.Thread(target=self._loop, name="studio-ui", daemon=True)
         self._thread.start()
@@ -506,7 +509,8 @@ class Studio:
         out = self.hub.add_recording(self.sid, f.name or "upload", bytes(f.content)).result()
         rid = out["recording"]["id"]
         demos = [d for d in out["demos"]["demos"] if d["recording"] == rid]
-        reason = out["demos"]["errors"].get(rid)
+        errors = out["demos"].get("errors")
+        reason = errors.get(rid) if isinstance(errors, dict) else None
         if not demos and reason is None:
             reason = self.hub.call(self.sid, lambda s: views.demos_view(s).errors.get(rid)).result()
         if demos:
@@ -584,13 +588,20 @@ class Studio:
                 self.notify_error("The studio could not draw", exc)
 
     def _ticking(self) -> bool:
-        return self.rec_clock.playing or self.run_stream.animating or self._sel_due is not None
+        return (
+            self.rec_clock.playing
+            or self.run_stream.animating
+            or self._sel_due is not None
+            or self.arm.ticking()
+        )
 
     # -- hub events (UI thread) -----------------------------------------------------------------
 
     def _on_event(self, ev: dict[str, Any]) -> None:
         if ev.get("session") not in (self.sid, None):
             return  # from a session shown before
+        if self.arm.on_event(ev):
+            return  # an arm session's event, drawn by the Arm mode
         kind = ev["type"]
         if kind in ("snapshot", "lagged"):
             state = ev["state"] if kind == "snapshot" else self.hub.session(self.sid)
@@ -675,6 +686,8 @@ class Studio:
             "learn_status",
             "run_status",
         }
+        if self.arm.apply_state(state):
+            return  # an arm session: the Arm mode shows it
         self._read_recording()
         self._read("demos", views.demos_view)
         if self.learned is not None:
@@ -758,6 +771,9 @@ class Studio:
             self.state["selection"] = result
 
     def _read_recording(self) -> None:
+        if self.arm.active:
+            self.arm.read_recording()
+            return
         recs = self.state.get("recordings") or []
         ids = [r["id"] for r in recs]
         if self.rid not in ids:
@@ -797,12 +813,16 @@ class Studio:
         self.run_stream.reset(None)
         self.scene.clear_run()
         plots.clear_run_plots(self.panels.plots)
+        self.arm.reset()
 
     def _choose_recording(self, rid: str) -> None:
         self.rid = rid
         self.rec_clock.pause()
         self.rec_clock.seek(0.0)
         self._dirty |= {"recording", "frame"}
+        if self.arm.active:
+            self.arm.recording_chosen(rid)
+            return
         if rid not in self.rec_views:
             self._read(f"recording:{rid}", views.recording_view, rid)
 
@@ -812,6 +832,9 @@ class Studio:
             self._choose_recording(rid)
 
     def _scrubbed(self) -> None:
+        if self.arm.active:
+            self.arm.scrubbed()
+            return
         view = self.rec_views.get(self.rid or "")
         if view is None or not view.n_frames:
             return
@@ -917,6 +940,7 @@ class Studio:
         if self._sel_due is not None and time.monotonic() >= self._sel_due:
             self._sel_due = None
             self._read_selection()
+        self.arm.tick()
 
     def _read_selection(self) -> None:
         gen = self._reads.get("selection", 0) + 1
@@ -937,6 +961,12 @@ class Studio:
             return
         dirty, self._dirty = self._dirty, set()
         traced = "learned" in dirty
+        if self.arm.active:
+            with self.server.atomic():
+                if "session" in dirty:
+                    self._draw_session()
+                self.arm.render(dirty)
+            return
         with self.server.atomic():
             if "session" in dirty:
                 self._draw_session()
@@ -1198,6 +1228,9 @@ class Studio:
     def _frame_camera(self, *, clients: bool | Sequence[Any]) -> bool:
         """Frame the demonstrations and the sensor: the first camera of new tabs (and, with
         ``clients``, of the open ones: a session just opened). False when nothing to frame."""
+        if self.arm.active:
+            self.arm.frame_camera(clients)
+            return True
         pts = [np.asarray(t).reshape(-1, 2) for t in (self.demos.tracks if self.demos else [])]
         view = self.rec_views.get(self.rid or "")
         if view is not None and view.sensor_pose is not None:

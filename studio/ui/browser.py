@@ -77,6 +77,34 @@ def open_studio(page: Any, url: str, *, timeout_ms: float = 40_000) -> None:
     close_toast(page)
 
 
+def open_arm(page: Any, url: str, *, timeout_ms: float = 40_000) -> None:
+    """Load the studio on an arm session and wait until the Arm mode shows the Sawyer."""
+    page.goto(url)
+    page.wait_for_function(
+        "() => !document.body.innerText.includes('Connecting...')", timeout=timeout_ms
+    )
+    page.wait_for_function(
+        """() => {
+            const n = window.__viserSceneTree?.getState?.()['/arm'];
+            return !!n && n.visibility !== false;
+        }""",
+        timeout=timeout_ms,
+    )
+    close_toast(page)
+
+
+def node_pose(page: Any, name: str) -> tuple[list[float], list[float]] | None:
+    """A scene node's pose (in its parent) as the page has it: (position (3,), wxyz (4,)), or
+    None (``window.__viserMutable.nodePoseData``, where the client keeps the poses it got)."""
+    return page.evaluate(
+        """(name) => {
+            const d = (window.__viserMutable?.nodePoseData || {})[name];
+            return d ? [Array.from(d.position), Array.from(d.wxyz)] : null;
+        }""",
+        name,
+    )
+
+
 def close_toast(page: Any, *, wait: bool = True) -> None:
     """Close the "Software WebGL rendering detected" notice (it covers the scene).
 

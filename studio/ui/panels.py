@@ -58,6 +58,13 @@ MPC_CONTROLS: dict[str, str] = {
     "run.r_dv": "Speed-change weight (log₁₀)",
     "run.r_dk": "Steering-change weight (log₁₀)",
 }
+#: The tab of the Arm mode (``studio.ui.arm`` builds its panels), after ``TABS``.
+ARM_TAB = "Arm"
+#: What the Learn and Drive tabs say in Arm mode.
+ARM_NOTE = (
+    "This is an arm session: its learning, reproduction, correction and stream to the robot "
+    "are in the **Arm** tab."
+)
 AUTO_BODY = "auto (the body that moves most)"
 VIDEO_SIZE = (180, 320)  # placeholder image, pixels (h, w)
 
@@ -174,6 +181,10 @@ class Panels:
     plots: dict[str, Any]
     specs: dict[str, SliderSpec] = field(default_factory=dict)
     demo_boxes: dict[str, Any] = field(default_factory=dict)
+    #: tab label -> its handle (``TABS`` and ``ARM_TAB``, which ``studio.ui.arm`` fills)
+    tab_handles: dict[str, Any] = field(default_factory=dict)
+    #: notes shown in the Learn and Drive tabs in Arm mode (their panels are hidden then)
+    arm_notes: list[Any] = field(default_factory=list)
 
 
 def _choices(schema: dict[str, dict[str, Any]], name: str) -> tuple[str, ...]:
@@ -234,8 +245,10 @@ def build_panels(server: viser.ViserServer, examples: tuple[str, ...]) -> Panels
         hint="this tab's camera back to the first view of the demonstrations and the Kinect",
     )
     tabs = gui.add_tab_group()
+    tab_handles: dict[str, Any] = {}
+    arm_notes: list[Any] = []
 
-    with tabs.add_tab("Teach", viser.Icon.USER):
+    with tabs.add_tab("Teach", viser.Icon.USER) as tab_handles["Teach"]:
         with gui.add_folder("Session") as f:
             folders["Session"] = f
             session_name = gui.add_text("Name", initial_value="", hint="the session's name")
@@ -300,7 +313,9 @@ def build_panels(server: viser.ViserServer, examples: tuple[str, ...]) -> Panels
                 hint="forget this recording's marked boundaries: split it automatically",
             )
 
-    with tabs.add_tab("Learn", viser.Icon.BRAIN), gui.add_folder("Learning") as f:
+    with tabs.add_tab("Learn", viser.Icon.BRAIN) as tab_handles["Learn"]:
+        arm_notes.append(gui.add_markdown(ARM_NOTE, visible=False))
+    with tab_handles["Learn"], gui.add_folder("Learning") as f:
         folders["Learning"] = f
         methods = _choices(schema, "skill.method")
         method = gui.add_dropdown(
@@ -343,7 +358,8 @@ def build_panels(server: viser.ViserServer, examples: tuple[str, ...]) -> Panels
         basis_functions.disabled = schema["skill.method"]["default"] != "dmp"
         learn_status = gui.add_markdown("")
 
-    with tabs.add_tab("Drive", viser.Icon.CAR):
+    with tabs.add_tab("Drive", viser.Icon.CAR) as tab_handles["Drive"]:
+        arm_notes.append(gui.add_markdown(ARM_NOTE, visible=False))
         with gui.add_folder("Tracking") as f:
             folders["Tracking"] = f
             scenario = param_dropdown("Scenario", "run.scenario")
@@ -382,6 +398,7 @@ def build_panels(server: viser.ViserServer, examples: tuple[str, ...]) -> Panels
                 "x, y and heading error plots; they set the plots' scale",
             )
             run_plots = plots.run_plots(gui)
+    tab_handles[ARM_TAB] = tabs.add_tab(ARM_TAB, viser.Icon.ROBOT)
 
     return Panels(
         tabs=tabs,
@@ -439,6 +456,8 @@ def build_panels(server: viser.ViserServer, examples: tuple[str, ...]) -> Panels
         paper_bounds=paper_bounds,
         plots=run_plots,
         specs=specs,
+        tab_handles=tab_handles,
+        arm_notes=arm_notes,
     )
 
 

@@ -879,9 +879,9 @@ class StudioScene:
     ) -> None:
         """The BIT-6NAZA at (x, y) [m], heading [rad], its wheels steered and spinning.
 
-        ``steer`` is the inner front wheel's angle [rad] (the seed's δ): each wheel turns to its
-        own angle about the ICR (``Bit6NazaParams.wheel_states``); ``speed`` [m/s] over ``dt``
-        [s] advances each wheel's spin by its rolling distance / radius.
+        ``steer`` is the inner front wheel's angle [rad] (the mobile-robot paper's δ): each wheel
+        turns to its own angle about the ICR (``Bit6NazaParams.wheel_states``); ``speed`` [m/s]
+        over ``dt`` [s] advances each wheel's spin by its rolling distance / radius.
         """
         with self._lock, self.server.atomic():
             self._ensure_robot()

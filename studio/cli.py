@@ -687,12 +687,19 @@ def format_arm_run(result: dict[str, Any]) -> str:
         f"frames    {_arm_frames(a)}",
         f"gestures  {len(a.get('gestures', []))}; shown: {a.get('gesture', '?')}",
         *(gesture(g) for g in a.get("gestures", [])),
-        f"learned   {a.get('gesture', '?')}: GMM/GMR over time, K = {a['n_components']} "
+        f"learned   {a.get('gesture', '?')}: GMM/GMR over time "
+        f"({'DTW-aligned' if a.get('time_warp') == 'dtw' else 'normalised time'}), "
+        f"K = {a['n_components']} "
         f"(asked {a['n_components_requested']}), PCA keeps "
         f"{100 * a['pca_variance_kept']:.1f} % of the variance, "
         f"{a['duration_s']:.2f} s",
         f"errors    against the demonstrations: RMS per joint (°) {rms}; flange "
-        f"{a['ee_error_cm']:.1f} cm",
+        f"{a['ee_error_cm']:.1f} cm"
+        + (
+            f" (the takes' own spread: {a['ee_spread_cm']:.1f} cm)"
+            if a.get("ee_spread_cm") is not None
+            else ""
+        ),
     ]
     rep = result.get("reproduction")
     if rep:

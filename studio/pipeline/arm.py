@@ -1175,7 +1175,9 @@ def arm_report(pipe: Pipeline) -> dict[str, Any]:
     """The ``arm`` section of ``studio run`` on an arm session: ``frames``, ``valid_fraction``,
     ``dropped`` (counts by reason, summing to the frames dropped) over every source; the shown
     gesture's (``gesture``) learned ``rms_joint_error_rad`` (per joint), ``ee_error_cm``,
-    ``pca_variance_kept``, ``n_components`` (and requested), ``duration_s``; ``gestures``: each
+    ``pca_variance_kept``, ``n_components`` (and requested), ``duration_s``, ``time_warp`` and
+    the takes' own spread (``rms_joint_spread_rad``, ``ee_spread_cm``: the floor no single
+    trajectory beats); ``gestures``: each
     gesture's metrics (``gesture``, ``demos``, ``n_components``, ``pca_variance_kept``,
     ``rms_joint_error_rad``, ``ee_error_cm``, ``duration_s``; or ``error`` where it cannot be
     learned); ``recordings``: per source its demonstration id, origin, gesture, selection,
@@ -1208,6 +1210,9 @@ def arm_report(pipe: Pipeline) -> dict[str, Any]:
         "pca_variance_kept": plan.pca_variance_kept,
         "rms_joint_error_rad": [float(x) for x in plan.rms_joint_error_rad],
         "ee_error_cm": plan.ee_error_cm,
+        "time_warp": plan.time_warp,
+        "rms_joint_spread_rad": [float(x) for x in plan.rms_joint_spread_rad],
+        "ee_spread_cm": plan.ee_spread_cm,
         "duration_s": plan.duration_s,
         "joints": list(JOINT_NAMES),
         "gestures": gestures,
@@ -1237,7 +1242,7 @@ def arm_trajectory(
 
     ``learned``: the shown gesture's generalised joint trajectory (feasible for Sawyer,
     :func:`arm_plan`); ``recording``: one source's valid arm frames as they were shown (the
-    seed's Kinect PC streamed them live), ``recording`` naming it (default: the first).
+    arm paper's Kinect PC streamed them live), ``recording`` naming it (default: the first).
     """
     if source == "learned":
         plan = arm_plan(pipe)

@@ -82,6 +82,11 @@ MOBILE_ONLY_LAYERS: tuple[str, ...] = (
 SAWYER_BASE: tuple[float, float, float] = (0.0, -1.5, 0.9)
 #: ``PCA`` dropdown label → ``arm.pca``.
 PCA_OPTIONS: dict[str, int | None] = {"2-D (the arm paper)": 2, "7-D (no PCA)": None}
+#: ``Time warp`` dropdown label → ``arm.time_warp``.
+TIME_WARP_OPTIONS: dict[str, str] = {
+    "DTW (aligned to the medoid take)": "dtw",
+    "normalised time (start to end)": "normalised",
+}
 #: ``Mapping`` dropdown label → ``arm.mapping``.
 MAPPING_OPTIONS: dict[str, str] = {
     "direct (joint by joint, the arm paper's)": "direct",
@@ -566,6 +571,7 @@ class ArmPanel:
     auto_k: Any
     k_note: Any
     pca: Any
+    time_warp: Any
     learn_status: Any
     reproduce: Any
     pause: Any
@@ -639,6 +645,12 @@ def build_arm_panel(server: viser.ViserServer, tab: Any) -> ArmPanel:
                 options=tuple(PCA_OPTIONS),
                 initial_value=next(iter(PCA_OPTIONS)),
                 hint=schema["arm.pca"]["description"],
+            )
+            time_warp = gui.add_dropdown(
+                "Time warp",
+                options=tuple(TIME_WARP_OPTIONS),
+                initial_value=next(iter(TIME_WARP_OPTIONS)),
+                hint=schema["arm.time_warp"]["description"],
             )
             learn_status = gui.add_markdown("Nothing learnt yet.")
             reproduce = gui.add_button(
@@ -725,6 +737,7 @@ def build_arm_panel(server: viser.ViserServer, tab: Any) -> ArmPanel:
         auto_k=auto_k,
         k_note=k_note,
         pca=pca,
+        time_warp=time_warp,
         learn_status=learn_status,
         reproduce=reproduce,
         pause=pause,
@@ -1093,6 +1106,11 @@ class ArmMode:
         param(p.mapping, "arm.mapping", lambda: MAPPING_OPTIONS.get(str(p.mapping.value), "direct"))
         param(p.n_components, "arm.n_components", lambda: int(p.n_components.value))
         param(p.pca, "arm.pca", lambda: PCA_OPTIONS.get(str(p.pca.value), 2))
+        param(
+            p.time_warp,
+            "arm.time_warp",
+            lambda: TIME_WARP_OPTIONS.get(str(p.time_warp.value), "dtw"),
+        )
         p.auto_k.on_click(fb(lambda e: st._touch("arm.n_components", lambda: "auto", e.client)))
         p.reproduce.on_click(fb(lambda e: st.post(lambda: self._reproduce(e.client))))
         p.pause.on_click(fb(lambda e: st.post(self._pause)))
@@ -1367,7 +1385,8 @@ class ArmMode:
                 st._set(p.n_components, int(chosen), "arm.n_components")
             p.k_note.content = (
                 f"K = {chosen if chosen is not None else '?'}, chosen automatically (model "
-                "selection over 3..5 in the arm paper)"
+                "selection over the arm paper's 3..5: the K whose leave-one-take-out "
+                "reconstruction error is least)"
             )
         elif k is not None:
             st._set(p.n_components, int(k), "arm.n_components")
@@ -1379,6 +1398,9 @@ class ArmMode:
             if label not in p.pca.options:
                 p.pca.options = (*PCA_OPTIONS, label)
         st._set(p.pca, label, "arm.pca")
+        warp = next((lab for lab, v in TIME_WARP_OPTIONS.items() if v == a.get("time_warp")), None)
+        if warp is not None:
+            st._set(p.time_warp, warp, "arm.time_warp")
         mapping = next((lab for lab, v in MAPPING_OPTIONS.items() if v == a.get("mapping")), None)
         if mapping is not None:
             st._set(p.mapping, mapping, "arm.mapping")
@@ -1570,11 +1592,18 @@ class ArmMode:
             "7-D (no PCA)" if not L.get("pca") else f"PCA 2-D keeps {100 * float(kept or 0):.1f} %"
         )
         stale = " (stale: learning again…)" if L.get("stale") else ""
+        warp = "DTW-aligned" if L.get("time_warp") == "dtw" else "on normalised time"
+        floor = L.get("ee_spread_cm")
+        spread = (
+            f" (the takes' own spread about their mean: {float(floor):.1f} cm)"
+            if floor is not None
+            else ""
+        )
         p.learn_status.content = (
             f"Learnt **{L.get('gesture', '?')}** from {len(L.get('demos') or [])} "
             f"demonstration(s): K = {L.get('n_components')}, {pca} of the variance; "
-            f"{float(L.get('duration_s') or 0):.2f} s. RMS joint error (deg) {rms_deg}; "
-            f"flange path error {float(L.get('ee_error_cm') or 0):.1f} cm{stale}"
+            f"{float(L.get('duration_s') or 0):.2f} s, {warp}. RMS joint error (deg) {rms_deg}; "
+            f"flange path error {float(L.get('ee_error_cm') or 0):.1f} cm{spread}{stale}"
         )
 
     def _draw_run_status(self) -> None:

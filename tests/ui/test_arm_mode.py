@@ -138,6 +138,11 @@ def test_the_studio_enters_and_leaves_arm_mode(tmp_path: Path) -> None:
             round(float(x), 2) for x in fr.held[90]
         ]
         assert "frame 90 of" in st.panels.time.content
+        # a PATCH of arm.time_warp moves the Time warp dropdown and the learning follows
+        assert a.panel.time_warp.value == "DTW (aligned to the medoid take)"
+        hub.patch_params(sid, {"arm.time_warp": "normalised"}).result(timeout=30)
+        b.wait_for(lambda: a.panel.time_warp.value == "normalised time (start to end)")
+        b.wait_for(lambda: "on normalised time" in a.panel.learn_status.content)
         # a refused stream address is a notification, nothing raised
         tab = _Tab()
         a.panel.address.value = "nowhere"
@@ -500,4 +505,19 @@ def test_the_gesture_dropdown_shows_and_learns_another_gesture(
     page.get_by_text("Learnt up from 3", exact=False).first.wait_for(timeout=60_000)
     learned = arm_api.get(f"/api/sessions/{sid}").json()["learned"]
     assert learned["gesture"] == "up" and not learned["stale"]
+    # Time warp in the page: normalised time is learnt, and shown
+    b.choose(page, "Time warp", "normalised time (start to end)")
+    b.wait_for(
+        lambda: (
+            arm_api.get(f"/api/sessions/{sid}").json()["params"]["arm"]["time_warp"] == "normalised"
+        )
+    )
+    b.wait_for(
+        lambda: (
+            (arm_api.get(f"/api/sessions/{sid}").json().get("learned") or {}).get("time_warp")
+            == "normalised"
+        ),
+        timeout=30,
+    )
+    page.get_by_text("on normalised time", exact=False).first.wait_for(timeout=30_000)
     assert page.studio_errors == []

@@ -610,16 +610,19 @@ def _import_arm(session: Session, out: Path, videos: dict[str, str], as_json: bo
         ORIGINS,
         arm_demonstrations,
         check_gesture,
+        check_learnable_length,
         demo_id,
         gesture_of,
-        looks_like_joint_table,
+        read_joint_table,
     )
 
     session.kind = "arm"
     session.sources = [
-        dataclasses.replace(s, kind="joints") if looks_like_joint_table(s.data) else s
-        for s in session.sources
+        dataclasses.replace(s, kind="joints") if _is_joint_table(s) else s for s in session.sources
     ]
+    for s in session.sources:  # a table too short to learn from is refused, as the API does
+        if s.kind == "joints":
+            check_learnable_length(s.name, read_joint_table(s.name, s.data)[0])
     check_gesture(session.params, [s.id for s in session.sources])
     demos = arm_demonstrations(session.pipeline)  # a file that does not read is refused here
     written = _save(session, str(out))
@@ -648,6 +651,26 @@ def _import_arm(session: Session, out: Path, videos: dict[str, str], as_json: bo
         f"{len(gestures)} gesture(s) ({', '.join(gestures)})"
     )
     return 0
+
+
+def _is_joint_table(src: Any) -> bool:
+    """Whether an arm session's file is a joint table (a kinesthetic demonstration): its header
+    says so, or it is a table no recording reader knows (then the joint table's reader says what
+    is wrong with it, as the API does)."""
+    from studio.errors import RecordingFormatError
+    from studio.pipeline.arm import looks_like_joint_table
+    from studio.pipeline.core import TRAJECTORY_SUFFIXES
+    from studio.skeleton.readers import detect_format
+
+    if looks_like_joint_table(src.data) or src.kind == "trajectory":
+        return True
+    if not src.name.lower().removesuffix(".gz").endswith(TRAJECTORY_SUFFIXES):
+        return False
+    try:
+        detect_format(src.data, src.name)
+    except RecordingFormatError:
+        return True
+    return False
 
 
 def _arm_frames(r: dict[str, Any]) -> str:
@@ -701,6 +724,7 @@ def format_arm_run(result: dict[str, Any]) -> str:
             else ""
         ),
     ]
+    lines += [f"warning   {w}" for w in a.get("warnings") or ()]
     rep = result.get("reproduction")
     if rep:
         lines.append(

@@ -160,7 +160,7 @@ class Session:
         table first (:func:`~studio.pipeline.arm.read_joint_table`).
         """
         if kind == "joints":
-            from studio.pipeline.arm import read_joint_table
+            from studio.pipeline.arm import check_learnable_length, read_joint_table
 
             if self.kind != "arm":
                 from studio.errors import ConfigError
@@ -170,7 +170,7 @@ class Session:
                     f"session; this one is {self.kind}",
                     field="kind",
                 )
-            read_joint_table(name, data)
+            check_learnable_length(name, read_joint_table(name, data)[0])
         src = Source.from_bytes(
             name,
             data,
@@ -394,12 +394,17 @@ class Session:
         name: str | None = None,
     ) -> Source:
         """Embed a kinesthetic demonstration: ``t`` (n,) s, ``q`` (n, 7) rad, checked as a joint
-        table is (:func:`~studio.pipeline.arm.read_joint_table`: t strictly increasing, >= 2
+        table is (:func:`~studio.pipeline.arm.read_joint_table`: t strictly increasing, >= 10
         rows, inside Sawyer's joint limits), as a ``"joints"`` source named ``name`` (default
         ``"<gesture>_kin_<n>.csv"``), of ``gesture`` (default: the shown gesture; a new name
         makes a new gesture), set in ``arm.groups``. Arm sessions only. Returns the source."""
         from studio.errors import ConfigError
-        from studio.pipeline.arm import check_joint_trajectory, joint_table_bytes, shown_gesture
+        from studio.pipeline.arm import (
+            check_joint_trajectory,
+            check_learnable_length,
+            joint_table_bytes,
+            shown_gesture,
+        )
         from studio.pipeline.core import id_from_name
 
         self._arm_only("add_kinesthetic")
@@ -418,6 +423,7 @@ class Session:
             name = f"{g}_kin_{n}.csv"
         label = str(name)
         tt, qq = check_joint_trajectory(t, q, label)
+        check_learnable_length(label, tt)
         src = Source.from_bytes(label, joint_table_bytes(tt, qq), kind="joints", taken=set(ids))
         new = apply_patch(self.params, {"arm.groups": {**self.params.arm.groups, src.id: g}})
         self.sources.append(src)

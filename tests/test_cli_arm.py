@@ -52,7 +52,9 @@ def test_an_arm_session_refuses_a_demonstration_table(tmp_path: Path) -> None:
     table.write_text("x,y\n0,0\n1,0\n2,0.5\n")
     r = studio("import", "--kind", "arm", str(table), "-o", str(tmp_path / "a.zip"))
     assert r.returncode == 2
-    assert "an arm session takes recordings" in r.stderr and "Traceback" not in r.stderr
+    # as the API answers: the joint table's reader names the header it expected
+    assert "path.csv:1 [t]: expected the header t,right_j0" in r.stderr
+    assert "Traceback" not in r.stderr
 
 
 def test_the_hub_learns_an_arm_session_the_cli_made(takes: list[Path], tmp_path: Path) -> None:

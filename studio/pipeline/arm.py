@@ -547,6 +547,9 @@ JOINT_NAMES: tuple[str, ...] = tuple(f"right_j{i}" for i in range(7))
 JOINT_TABLE_HEADER: tuple[str, ...] = ("t", *JOINT_NAMES)
 #: Most rows a joint table may have (an hour at 30 Hz is 108 000).
 MAX_JOINT_ROWS = 200_000
+#: The fewest valid frames a demonstration needs to be learnt from (a joint table needs as many
+#: rows).
+MIN_LEARN_FRAMES = 10
 
 
 def read_joint_table(name: str, data: bytes) -> tuple[np.ndarray, np.ndarray]:
@@ -626,6 +629,19 @@ def read_joint_table(name: str, data: bytes) -> tuple[np.ndarray, np.ndarray]:
                 field=JOINT_NAMES[j],
             )
     return values[:, 0].copy(), values[:, 1:].copy()
+
+
+def check_learnable_length(name: str, t: np.ndarray) -> None:
+    """Refuse a kinesthetic demonstration too short to be learnt from (fewer than
+    :data:`MIN_LEARN_FRAMES` samples): it would sit in the session, selected, and be left out of
+    every learning without a word."""
+    if len(t) < MIN_LEARN_FRAMES:
+        raise InputFileError(
+            name,
+            f"expected at least {MIN_LEARN_FRAMES} samples (learning needs {MIN_LEARN_FRAMES} "
+            f"frames of a demonstration), got {len(t)}",
+            field="t",
+        )
 
 
 def looks_like_joint_table(data: bytes) -> bool:
@@ -828,6 +844,11 @@ def arm_demos_view(pipe: Pipeline, *, errors: dict[str, str] | None = None) -> l
                 "valid": len(d.t),
                 "valid_fraction": d.valid_fraction,
                 "dropped": d.dropped,
+                # a selected demonstration that learning still leaves out says why
+                "left_out": None
+                if _usable(d)
+                else f"fewer than {MIN_LEARN_FRAMES} valid frames ({len(d.t)}): left out of "
+                "learning",
                 "t": d.t.tolist(),
                 "q": d.q.tolist(),
             }
@@ -878,8 +899,9 @@ class ArmPlan:
 
 
 def _usable(d: ArmDemonstration) -> bool:
-    """Whether :func:`learn_arm` learns from ``d``: 10 valid frames or more over a positive time."""
-    return len(d.t) >= 10 and bool(d.t[-1] > d.t[0])
+    """Whether :func:`learn_arm` learns from ``d``: :data:`MIN_LEARN_FRAMES` valid frames or more
+    over a positive time."""
+    return len(d.t) >= MIN_LEARN_FRAMES and bool(d.t[-1] > d.t[0])
 
 
 def gesture_demos(pipe: Pipeline, gesture: str) -> list[str]:
@@ -909,7 +931,7 @@ def arm_plan(pipe: Pipeline, gesture: str | None = None) -> ArmPlan:
     if not selected:
         raise ConfigError(
             f"gesture {g!r}: all its demonstrations are deselected "
-            f"({', '.join(demo_id(r) for r in members)}); select one in demos.excluded",
+            f"({', '.join(demo_id(r) for r in members)}); remove one from demos.excluded",
             field="demos.excluded",
         )
     srcs = [pipe._source(rid) for rid in selected]
@@ -992,7 +1014,40 @@ def arm_learning_report(pipe: Pipeline, plan: ArmPlan | None = None) -> dict[str
         "demos": list(plan.demo_ids),
         "joints": list(JOINT_NAMES),
         **_extra_metrics(plan),
+        "warnings": arm_warnings(pipe, plan),
     }
+
+
+#: How far the played trajectory may leave the GMR mean before the report warns [rad] (5°).
+PLAYBACK_WARN_RAD = math.radians(5.0)
+#: Below this fraction of valid frames a demonstration is worth a warning.
+VALID_WARN_FRACTION = 0.5
+
+
+def arm_warnings(pipe: Pipeline, plan: ArmPlan) -> list[str]:
+    """What makes a learned gesture doubtful, one line each (none: ``[]``): a demonstration that
+    keeps under half its frames, and a GMR mean faster than Sawyer can follow (the played,
+    rate-limited trajectory leaves it by more than 5°)."""
+    out = []
+    for did in plan.demo_ids:
+        rid = did.rpartition("/")[0]
+        d = arm_demo(pipe, rid)
+        if d.frames and d.valid_fraction < VALID_WARN_FRACTION:
+            out.append(
+                f"{did} keeps only {100 * d.valid_fraction:.0f} % of its frames valid "
+                f"({len(d.t)} of {d.frames}; dropped: "
+                + ", ".join(f"{r} {n}" for r, n in d.dropped.items())
+                + "): the gesture is learnt from what is left"
+            )
+    gap = np.abs(np.asarray(plan.q) - np.asarray(plan.mean))  # (M, 7)
+    if gap.size and float(gap.max()) > PLAYBACK_WARN_RAD:
+        j = int(np.argmax(gap.max(axis=0)))
+        out.append(
+            f"the learned mean moves faster than Sawyer's velocity limits (or past its joint "
+            f"limits): the arm plays it up to {math.degrees(float(gap.max())):.0f}° away "
+            f"({JOINT_NAMES[j]})"
+        )
+    return out
 
 
 def _extra_metrics(plan: ArmPlan) -> dict[str, Any]:
@@ -1089,6 +1144,10 @@ def raised_cosine(u: np.ndarray) -> np.ndarray:
     return np.where(np.abs(u) < 1.0, 0.5 * (1.0 + np.cos(np.pi * u)), 0.0)
 
 
+#: The closest two keyframes of a correction may be [s].
+MIN_KEYFRAME_GAP_S = 0.01
+
+
 def corrected_trajectory(
     t: np.ndarray,
     q: np.ndarray,
@@ -1148,6 +1207,17 @@ def corrected_trajectory(
     out = qq.copy()
     if byt:
         tks = np.array(sorted(byt))
+        # two poses a hair apart would ask for a step no window can make (the blend's system
+        # turns singular): refused; a keyframe at the very same time replaces the earlier one
+        close = np.flatnonzero(np.diff(tks) < MIN_KEYFRAME_GAP_S)
+        if close.size:
+            a, b = tks[close[0]], tks[close[0] + 1]
+            raise ConfigError(
+                f"keyframes at t = {a:g} s and {b:g} s are {b - a:.3g} s apart; keep keyframes "
+                f"at least {MIN_KEYFRAME_GAP_S:g} s apart (one at the same time replaces the "
+                "other)",
+                field="keyframes",
+            )
         target = np.stack([byt[x] for x in tks])  # (K, 7)
         at = np.column_stack([np.interp(tks, tt, qq[:, j]) for j in range(7)])
         W = raised_cosine((tks[:, None] - tks[None, :]) / width_s)  # (K, K), 1 on the diagonal
@@ -1214,6 +1284,7 @@ def arm_report(pipe: Pipeline) -> dict[str, Any]:
         "rms_joint_spread_rad": [float(x) for x in plan.rms_joint_spread_rad],
         "ee_spread_cm": plan.ee_spread_cm,
         "duration_s": plan.duration_s,
+        "warnings": arm_warnings(pipe, plan),
         "joints": list(JOINT_NAMES),
         "gestures": gestures,
         "recordings": [

@@ -11,7 +11,8 @@ space: depth-dependent jitter, runs of INFERRED thumbs and hand tips with an off
 them badly), a few INFERRED elbows, and short dropouts with no body. Everything is drawn from one
 ``numpy.random.Generator`` seeded by ``seed``.
 
-``python -m studio.skeleton.synth_arm --out DIR`` writes the nine takes (Kinectron JSON) with
+``python -m studio.skeleton.synth_arm --out DIR`` writes the nine takes (NTU RGB+D text, which
+keeps the inferred joints; ``--format kinectron`` for Kinectron JSON) with
 their truth (``.truth.npz``: ``t``, ``angles`` (T, 7) rad, ``tracked`` (T,) bool) beside.
 """
 
@@ -196,19 +197,34 @@ def synthesize_gesture(
 
 
 def write_gestures(
-    out: str | Path, *, takes: int = 3, gestures: Sequence[str] = tuple(GESTURES), seed: int = 0
+    out: str | Path,
+    *,
+    takes: int = 3,
+    gestures: Sequence[str] = tuple(GESTURES),
+    seed: int = 0,
+    fmt: str = "kinectron",
 ) -> list[Path]:
-    """Write ``takes`` takes of each gesture as Kinectron JSON (``GESTURE_K.json.gz``) with its
-    truth beside (``GESTURE_K.truth.npz``); returns the recordings' paths."""
+    """Write ``takes`` takes of each gesture with its truth beside (``GESTURE_K.truth.npz``);
+    returns the recordings' paths. ``fmt``: ``"kinectron"`` (``GESTURE_K.json.gz``; Kinectron
+    JSON has no per-joint state, so the inferred thumbs and hand tips read back as tracked) or
+    ``"ntu"`` (``GESTURE_K.skeleton``, NTU RGB+D text, which keeps them, as the example session
+    does)."""
     from studio.skeleton.readers import write_kinectron
+    from studio.skeleton.readers.ntu import dumps_ntu
 
+    if fmt not in ("kinectron", "ntu"):
+        raise ConfigError(f"format: expected kinectron or ntu, got {fmt!r}", field="format")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
     for gi, gesture in enumerate(gestures):
         for k in range(takes):
             rec, truth = synthesize_gesture(gesture, seed=seed + 100 * gi + k)
-            path = write_kinectron(out / f"{gesture}_{k + 1}.json.gz", rec)
+            if fmt == "ntu":
+                path = out / f"{gesture}_{k + 1}.skeleton"
+                path.write_bytes(dumps_ntu(rec))
+            else:
+                path = write_kinectron(out / f"{gesture}_{k + 1}.json.gz", rec)
             np.savez(
                 out / f"{gesture}_{k + 1}.truth.npz",
                 t=truth.t,
@@ -225,8 +241,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", required=True, help="folder to write the takes into")
     parser.add_argument("--takes", type=int, default=3)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--format",
+        choices=("ntu", "kinectron"),
+        default="ntu",
+        help="NTU RGB+D text (default: keeps the inferred joints) or Kinectron JSON (does not)",
+    )
     args = parser.parse_args(argv)
-    for p in write_gestures(args.out, takes=args.takes, seed=args.seed):
+    for p in write_gestures(args.out, takes=args.takes, seed=args.seed, fmt=args.format):
         print(p)
     return 0
 

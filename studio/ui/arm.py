@@ -1604,6 +1604,7 @@ class ArmMode:
             f"demonstration(s): K = {L.get('n_components')}, {pca} of the variance; "
             f"{float(L.get('duration_s') or 0):.2f} s, {warp}. RMS joint error (deg) {rms_deg}; "
             f"flange path error {float(L.get('ee_error_cm') or 0):.1f} cm{spread}{stale}"
+            + "".join(f"\n\n**Warning:** {w}" for w in L.get("warnings") or ())
         )
 
     def _draw_run_status(self) -> None:

@@ -295,3 +295,48 @@ def test_a_correction_recorded_as_kinesthetic_is_learned_from(example: Session) 
     assert src.id == "right_kin_1"
     assert example.learn().plan.demo_ids[-1] == "right_kin_1/0"
     assert load_example("arm_gestures").sources == example.sources[:-1]
+
+
+def test_a_kinesthetic_demonstration_too_short_to_learn_is_refused() -> None:
+    """Under 10 samples it would sit selected and be left out of every learning: refused."""
+    s = Session(name="short", kind="arm")
+    t = np.linspace(0.0, 1.0, 9)
+    q = np.tile(np.array([0.0, -0.5, 0.0, 1.0, 0.0, 0.5, 0.0]), (9, 1))
+    with pytest.raises(InputFileError, match="at least 10 samples") as info:
+        s.add_kinesthetic(t, q, gesture="wave")
+    assert info.value.field == "t" and not s.sources
+    with pytest.raises(InputFileError, match="at least 10 samples"):
+        s.add_source("short.csv", joint_table_bytes(t, q), kind="joints")
+    assert not s.sources
+    s.add_kinesthetic(np.linspace(0.0, 1.0, 10), np.tile(q[0], (10, 1)), gesture="wave")
+    assert len(s.sources) == 1
+
+
+def test_keyframes_a_hair_apart_are_refused() -> None:
+    t = np.linspace(0.0, 4.0, 200)
+    q = np.tile(np.array([0.0, -0.5, 0.0, 1.0, 0.0, 0.5, 0.0]), (200, 1))
+    a, b = q[0] + 0.05, q[0] - 0.05
+    with pytest.raises(ConfigError, match="apart") as info:
+        corrected_trajectory(t, q, [(1.0, a), (1.0 + 1e-9, b)])
+    assert info.value.field == "keyframes"
+    # the same time: the later keyframe replaces the earlier, and is reached (within limits)
+    out = corrected_trajectory(t, q, [(2.0, a), (2.0, b)])
+    k = int(np.argmin(np.abs(t - 2.0)))
+    np.testing.assert_allclose(out[k], b, atol=2e-3)
+
+
+def test_a_doubtful_gesture_says_why() -> None:
+    """The real Kinectron take (a person waving both arms): 8 % of its frames valid, and a mean
+    faster than Sawyer can follow; the learning report warns of both, the example of neither."""
+    from pathlib import Path
+
+    real = Path(__file__).resolve().parents[2] / "sessions" / "real"
+    rec = real / "kinectron_kinect_v2_recorded_skeleton.json.gz"
+    s = Session(name="wave", kind="arm")
+    s.add_source(rec.name, rec.read_bytes())
+    warnings = s.learn().report["warnings"]
+    assert len(warnings) == 2
+    assert "% of its frames valid" in warnings[0] and "velocity 2" in warnings[0]
+    assert "faster than Sawyer's velocity limits" in warnings[1]
+    good = load_example("arm_gestures")
+    assert good.learn().report["warnings"] == []

@@ -76,10 +76,7 @@ def run_plots(gui: Any) -> dict[str, Any]:
     """The six run plots, empty; ``{title: handle}``."""
     out: dict[str, Any] = {}
     for title, (_, _, unit, colour) in RUN_PLOTS.items():
-        bound = (
-            up.Series(label="the paper's bound", stroke="#868e96", width=1.0, dash=[5.0, 4.0]),
-            up.Series(label="the paper's bound", stroke="#868e96", width=1.0, dash=[5.0, 4.0]),
-        )
+        bound = _bound_series(False)
         out[title] = gui.add_uplot(
             data=_empty(title),
             series=(
@@ -94,6 +91,14 @@ def run_plots(gui: Any) -> dict[str, Any]:
             aspect=2.4,
         )
     return out
+
+
+def _bound_series(show: bool) -> tuple[Any, Any]:
+    """The two dashed bound series of an error plot (+bound, −bound), shown or hidden."""
+    s = up.Series(
+        label="the paper's bound", stroke="#868e96", width=1.0, dash=[5.0, 4.0], show=show
+    )
+    return (s, dict(s))
 
 
 def thin(n: int, limit: int = MAX_POINTS) -> np.ndarray | slice:
@@ -115,7 +120,9 @@ def run_plot_data(
     samples: dict[str, np.ndarray], upto: int, bounds: tuple[float, float] | None = None
 ) -> dict[str, tuple[np.ndarray, ...]]:
     """``{title: (t, y[, +bound, −bound])}`` of the first ``upto`` samples, scaled and thinned;
-    ``bounds`` (cm, deg) of :data:`PAPER_BOUNDS` on the error plots (NaN, not drawn, when None)."""
+    ``bounds`` (cm, deg) of :data:`PAPER_BOUNDS` on the error plots. When None the bound series
+    repeat ``y`` (and are hidden, :func:`set_run_plots`): a series of NaN would make the plot's
+    y range NaN, and uPlot then draws nothing at all."""
     t = samples["t"][:upto]
     if len(t) < 2:
         return {title: _empty(title) for title in RUN_PLOTS}
@@ -129,8 +136,11 @@ def run_plot_data(
         ts = np.ascontiguousarray(t[sel])
         data: tuple[np.ndarray, ...] = (ts, np.ascontiguousarray(y[:upto][sel] * factor))
         if title in _BOUNDED:
-            b = np.nan if bounds is None else bounds[_BOUNDED[title]]
-            data = (*data, np.full(len(ts), b), np.full(len(ts), -b))
+            if bounds is None:
+                data = (*data, data[1], data[1])
+            else:
+                b = bounds[_BOUNDED[title]]
+                data = (*data, np.full(len(ts), b), np.full(len(ts), -b))
         out[title] = data
     return out
 
@@ -143,7 +153,10 @@ def set_run_plots(
 ) -> None:
     """Show the first ``upto`` samples of a run on every run plot (with the paper's bounds)."""
     for title, data in run_plot_data(samples, upto, bounds).items():
-        handles[title].data = data
+        h = handles[title]
+        if title in _BOUNDED and bool(h.series[2].get("show")) != (bounds is not None):
+            h.series = (*h.series[:2], *_bound_series(bounds is not None))
+        h.data = data
 
 
 def clear_run_plots(handles: dict[str, Any]) -> None:

@@ -444,7 +444,23 @@ def test_the_papers_bounds_on_the_error_plots(page: Any, service: Any) -> None:
                     const c = ups[k].chart;
                     const t = c && (c.root.querySelector('.u-title') || {}).textContent;
                     const ok = (v) => v != null && !Number.isNaN(v);
-                    if (t === title && c.data[2]) return c.data[2].find(ok) ?? null;
+                    if (t === title && c.data[2] && c.series[2].show) {
+                        return c.data[2].find(ok) ?? null;
+                    }
+                }
+                return null;
+            }""",
+            title,
+        )
+
+    def y_range(title: str) -> list[float] | None:
+        return page.evaluate(
+            """(title) => {
+                const ups = (window.__viserTestpoints || {}).uplots || {};
+                for (const k of Object.keys(ups)) {
+                    const c = ups[k].chart;
+                    const t = c && (c.root.querySelector('.u-title') || {}).textContent;
+                    if (t === title) return [c.scales.y.min, c.scales.y.max];
                 }
                 return null;
             }""",
@@ -452,6 +468,11 @@ def test_the_papers_bounds_on_the_error_plots(page: Any, service: Any) -> None:
         )
 
     assert bound("x error") is None  # off by default
+    # ... and the error plots are drawn: their y range is finite (a hidden series of NaN made
+    # it NaN, and the plots stayed empty)
+    for title in ("x error", "y error", "heading error"):
+        lo, hi = y_range(title) or (None, None)
+        assert lo is not None and hi is not None and lo < hi, (title, lo, hi)
     b.choose(page, "Paper bounds", "C-shape (Fig. 5: ±6 cm, ±2°)")
     b.wait_for(lambda: bound("x error") == 6.0 and bound("heading error") == 2.0)
     page.get_by_text("heading error", exact=True).first.scroll_into_view_if_needed()

@@ -769,15 +769,7 @@ def _cmd_stream(args: argparse.Namespace) -> int:
         rate_hz=args.rate,
         duration_s=duration,
     )
-    out = {
-        "sent": report.sent,
-        "duration_s": report.duration_s,
-        "rate_hz": report.rate_hz,
-        "achieved_hz": (report.sent - 1) / report.duration_s if report.duration_s > 0 else 0.0,
-        "clipped": report.clipped,
-        "rate_limited": report.rate_limited,
-        "max_late_ms": 1e3 * report.max_late_s,
-    }
+    out = {k: v for k, v in report.as_dict().items() if k != "stopped"}
     if args.json:
         _print_json(out)
     else:

@@ -733,15 +733,8 @@ class _Worker:
                     last = now
                     with self.lock:
                         self.snapshot.set("job", job.view())
-        except RunCancelled as exc:
-            self._end_job(job, job._reason, error={**error_info(exc), "code": job._reason})
-            return
-        except StudioError as exc:
-            self._end_job(job, "failed", error=error_info(exc))
-            return
         except Exception as exc:
-            log.exception("session %s: job %s failed", self.sid, job.id)
-            self._end_job(job, "failed", error=error_info(exc))
+            self._end_failed(job, exc)
             return
         assert s.run is not None
         job.result = jsonable(s.run.summary)
@@ -762,15 +755,8 @@ class _Worker:
             if job._cancel.is_set():
                 raise RunCancelled(f"{job._reason} before the reproduction started")
             run = s.reproduce()
-        except RunCancelled as exc:
-            self._end_job(job, job._reason, error={**error_info(exc), "code": job._reason})
-            return
-        except StudioError as exc:
-            self._end_job(job, "failed", error=error_info(exc))
-            return
         except Exception as exc:
-            log.exception("session %s: job %s failed", self.sid, job.id)
-            self._end_job(job, "failed", error=error_info(exc))
+            self._end_failed(job, exc)
             return
         n = len(run.series.get("t", ()))
         job.step = job.total = n
@@ -893,19 +879,10 @@ class _Worker:
                                                 "field": "host"})  # fmt: skip
             return
         except Exception as exc:
-            if not isinstance(exc, StudioError):
-                log.exception("session %s: stream %s failed", self.sid, job.id)
-            self._end_job(job, "failed", error=error_info(exc))
+            self._end_failed(job, exc)
             return
         job.result = {
-            "sent": report.sent,
-            "duration_s": report.duration_s,
-            "rate_hz": report.rate_hz,
-            "achieved_hz": (report.sent - 1) / report.duration_s if report.duration_s > 0 else 0.0,
-            "clipped": report.clipped,
-            "rate_limited": report.rate_limited,
-            "max_late_ms": 1e3 * report.max_late_s,
-            "stopped": report.stopped,
+            **report.as_dict(),
             "host": spec.address[0],
             "port": spec.address[1],
             "source": spec.source,
@@ -914,6 +891,17 @@ class _Worker:
             self._end_job(job, job._reason, error=_stopped_error(job._reason, None))
         else:
             self._end_job(job, "done")
+
+    def _end_failed(self, job: Job, exc: Exception) -> None:
+        """End ``job`` for the exception it stopped with (call it in the ``except`` block, so an
+        unexpected one is logged with its traceback): cancelled or superseded (its reason), a
+        StudioError (failed, with its message), anything else (failed, logged)."""
+        if isinstance(exc, RunCancelled):
+            self._end_job(job, job._reason, error={**error_info(exc), "code": job._reason})
+            return
+        if not isinstance(exc, StudioError):
+            log.exception("session %s: job %s failed", self.sid, job.id)
+        self._end_job(job, "failed", error=error_info(exc))
 
     def _end_job(self, job: Job, status: str, *, error: dict[str, Any] | None = None) -> None:
         if job.final:

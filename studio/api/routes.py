@@ -62,6 +62,11 @@ _DESCRIPTIONS = {
 }
 
 
+def _accepted(job: Any) -> JSONResponse:
+    """202 Accepted: the job's view, and where to follow it."""
+    return JSONResponse(job.view(), status_code=202, headers={"Location": f"/api/jobs/{job.id}"})
+
+
 def _errors(*codes: int) -> dict[int | str, dict[str, Any]]:
     return {
         c: {"model": ErrorResponse, "description": _DESCRIPTIONS[c]}
@@ -487,9 +492,7 @@ def make_router(hub: Hub, streams: Streams, *, keepalive_s: float = 15.0) -> API
         """Start a tracked run (a job; supersedes the session's earlier track jobs)."""
         await opened(session_id)
         job = hub.track(session_id)
-        return JSONResponse(
-            job.view(), status_code=202, headers={"Location": f"/api/jobs/{job.id}"}
-        )
+        return _accepted(job)
 
     @r.post(
         "/sessions/{session_id}/run",
@@ -503,9 +506,7 @@ def make_router(hub: Hub, streams: Streams, *, keepalive_s: float = 15.0) -> API
         of kind ``reproduce``), a mobile session's tracked run (as ``POST .../track``)."""
         await opened(session_id)
         job = hub.track(session_id)
-        return JSONResponse(
-            job.view(), status_code=202, headers={"Location": f"/api/jobs/{job.id}"}
-        )
+        return _accepted(job)
 
     # -- arm sessions ---------------------------------------------------------------------------
 
@@ -575,9 +576,7 @@ def make_router(hub: Hub, streams: Streams, *, keepalive_s: float = 15.0) -> API
                 recording=body.recording,
             )
         )
-        return JSONResponse(
-            job.view(), status_code=202, headers={"Location": f"/api/jobs/{job.id}"}
-        )
+        return _accepted(job)
 
     @r.delete(
         "/sessions/{session_id}/stream",

@@ -47,6 +47,24 @@ class StreamReport:
     max_late_s: float
     stopped: bool
 
+    @property
+    def achieved_hz(self) -> float:
+        """The rate the datagrams went out at, first to last (0 for fewer than two)."""
+        return (self.sent - 1) / self.duration_s if self.duration_s > 0 else 0.0
+
+    def as_dict(self) -> dict[str, float | int | bool]:
+        """JSON-ready: the fields, ``achieved_hz``, and ``max_late_ms`` for ``max_late_s``."""
+        return {
+            "sent": self.sent,
+            "duration_s": self.duration_s,
+            "rate_hz": self.rate_hz,
+            "achieved_hz": self.achieved_hz,
+            "clipped": self.clipped,
+            "rate_limited": self.rate_limited,
+            "max_late_ms": 1e3 * self.max_late_s,
+            "stopped": self.stopped,
+        }
+
 
 def resample(
     t: np.ndarray, q: np.ndarray, rate_hz: float, duration_s: float | None = None

@@ -54,6 +54,7 @@ from studio.skeleton import N_JOINTS
 from studio.skeleton.model import JOINT_INDEX
 from studio.ui.panels import ARM_TAB
 from studio.ui.playback import PlayClock
+from studio.ui.scene import LAYERS
 
 if TYPE_CHECKING:
     from studio.session import Session
@@ -63,18 +64,8 @@ if TYPE_CHECKING:
 ARM_PANELS: tuple[str, ...] = ("Arm", "Correction", "Stream", "Arm plots")
 #: Mobile panels hidden in Arm mode (Session and Recording stay: Frame scrubs the arm too).
 MOBILE_ONLY_PANELS: tuple[str, ...] = ("Video", "Demos", "Learning", "Tracking", "Plots")
-#: Mobile scene layers hidden in Arm mode (see ``studio.ui.scene.LAYERS``).
-MOBILE_ONLY_LAYERS: tuple[str, ...] = (
-    "sensor",
-    "demos",
-    "cog",
-    "gmm",
-    "plan",
-    "handles",
-    "robot",
-    "reference",
-    "trail",
-)
+#: Mobile scene layers hidden in Arm mode: every layer but the skeleton.
+MOBILE_ONLY_LAYERS: tuple[str, ...] = tuple(x for x in LAYERS if x != "skeleton")
 #: Where the Sawyer's base (right_arm_base_link) stands on the stage [m]: 1.5 m to the
 #: demonstrator's right (a gesture to the right does not reach it), on a 0.9 m pedestal
 #: (Sawyer's own is about that high), so that its shoulder (0.317 m above the base) is near a

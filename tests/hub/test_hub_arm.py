@@ -50,8 +50,8 @@ def _events(sub, kind: str, timeout: float = 60.0, **match):  # type: ignore[no-
 
 
 def test_the_arm_example_opens_learned_and_reproduces(hub: Hub) -> None:
-    if not example_path("arm_gestures").is_file():
-        pytest.skip("sessions/arm_gestures.zip is not built yet (python -m studio.examples)")
+    # shipped with the repository: a missing file is a failure, not a skip
+    assert example_path("arm_gestures").is_file(), "python -m studio.examples --out sessions"
     view = hub.create_session(example="arm_gestures")
     sid = view["id"]
     assert view["kind"] == "arm"

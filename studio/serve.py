@@ -53,6 +53,18 @@ DEFAULT_API_PORT = 8000
 DEFAULT_SESSION = "c_shape"
 #: viser's prebuilt client (same version as the server: the client refuses a mismatch).
 CLIENT_HTML = Path(viser.__file__).parent / "client" / "build" / "index.html"
+#: The studio's one addition to that page (keys on a panel control stay in the panel).
+PAGE_SCRIPT = Path(__file__).resolve().parents[1] / "web_assets" / "studio_page.js"
+
+
+def studio_html() -> bytes:
+    """viser's client page with :data:`PAGE_SCRIPT` inserted at the end of its body."""
+    html = CLIENT_HTML.read_bytes()
+    script = b"<script>\n" + PAGE_SCRIPT.read_bytes() + b"</script>\n"
+    at = html.rfind(b"</body>")
+    if at < 0:  # a client page of another layout: the script goes last
+        return html + script
+    return html[:at] + script + html[at:]
 
 
 def mount_studio(app: FastAPI, viser_port: int, *, viser_host: str = "127.0.0.1") -> None:
@@ -60,7 +72,7 @@ def mount_studio(app: FastAPI, viser_port: int, *, viser_host: str = "127.0.0.1"
 
     Both routes are behind the app's middleware (the token check of ``create_app``).
     """
-    html = CLIENT_HTML.read_bytes()
+    html = studio_html()
     upstream_url = f"ws://{viser_host}:{viser_port}"
 
     @app.get("/", include_in_schema=False)

@@ -365,6 +365,9 @@ class Studio:
             self._on_param(handle, name)
         p.critical.on_update(self._from_browser(self._critical_changed))
         p.reset_view.on_click(self._from_browser(lambda e: self.reset_camera(e.client)))
+        p.shadows.on_update(
+            self._from_browser(lambda e: self.post(lambda: self.scene.set_shadows(p.shadows.value)))
+        )
         p.auto_k.on_click(
             self._from_browser(
                 lambda e: self._touch("skill.n_components", lambda: "auto", e.client)

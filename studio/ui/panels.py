@@ -121,6 +121,7 @@ class Panels:
     tabs: Any
     folders: dict[str, Any]
     reset_view: Any
+    shadows: Any
     # Session
     session_name: Any
     session_status: Any
@@ -243,6 +244,12 @@ def build_panels(server: viser.ViserServer, examples: tuple[str, ...]) -> Panels
         icon=viser.Icon.FOCUS_CENTERED,
         color="gray",
         hint="this tab's camera back to the first view of the demonstrations and the Kinect",
+    )
+    shadows = gui.add_checkbox(
+        "Shadows",
+        initial_value=False,
+        hint="shadows on the floor (every tab); off, a frame costs half as much in a browser "
+        "without a GPU",
     )
     tabs = gui.add_tab_group()
     tab_handles: dict[str, Any] = {}
@@ -404,6 +411,7 @@ def build_panels(server: viser.ViserServer, examples: tuple[str, ...]) -> Panels
         tabs=tabs,
         folders=folders,
         reset_view=reset_view,
+        shadows=shadows,
         session_name=session_name,
         session_status=session_status,
         example=example,

@@ -97,6 +97,12 @@ Z_TRAIL = 0.02
 
 #: Most points the trail sends (decimated beyond).
 TRAIL_MAX_POINTS = 2000
+#: How far [m] a drawn floor line may stray from the data it shows: tracks, paths, band edges and
+#: the trail are simplified to within it, ellipses get as few sides as keep within it. Every line
+#: segment is one instance of viser's fat-line shader, and a software renderer draws instances
+#: one by one (docs/ui.md, "Measured"; on the C-shape example 1203 segments became 506).
+#: 2 mm is under a pixel at the first view's scale (a 0.25 m grid cell spans about 45 px there).
+DRAW_TOLERANCE_M = 0.002
 
 _IDENTITY = (1.0, 0.0, 0.0, 0.0)
 
@@ -126,6 +132,44 @@ def polyline_segments(xy: np.ndarray, z: float) -> np.ndarray:
     """Line segments (n−1, 2, 3) of a polyline ``xy`` (n, 2) at height ``z``."""
     p = np.column_stack([xy, np.full(len(xy), z)]).astype(np.float32)
     return np.stack([p[:-1], p[1:]], axis=1)
+
+
+def simplify_polyline(xy: np.ndarray, tol: float = DRAW_TOLERANCE_M) -> np.ndarray:
+    """The vertices of ``xy`` (n, d) to keep so that the polyline through them stays within
+    ``tol`` of every dropped vertex: Ramer–Douglas–Peucker (Douglas and Peucker, "Algorithms for
+    the reduction of the number of points required to represent a digitized line or its
+    caricature", 1973). The first and last rows are always kept.
+
+    A span (i, j) keeps its farthest interior vertex k, ``argmax ‖x_k − proj_[x_i, x_j](x_k)‖``
+    (distance to the segment, not the line, so a path that turns back on itself keeps its
+    turn), and is split there while that distance exceeds ``tol``.
+    """
+    n = len(xy)
+    if n <= 2 or not tol > 0:
+        return xy
+    keep = np.zeros(n, dtype=bool)
+    keep[0] = keep[-1] = True
+    spans = [(0, n - 1)]
+    tol2 = tol * tol
+    while spans:
+        i, j = spans.pop()
+        if j <= i + 1:
+            continue
+        a = xy[i]
+        d = xy[j] - a
+        rel = xy[i + 1 : j] - a
+        length2 = float(d @ d)
+        if length2 > 0.0:
+            t = np.clip(rel @ d / length2, 0.0, 1.0)
+            rel = rel - t[:, None] * d
+        dist2 = np.einsum("ij,ij->i", rel, rel)
+        k = int(np.argmax(dist2))
+        if dist2[k] > tol2:
+            m = i + 1 + k
+            keep[m] = True
+            spans.append((i, m))
+            spans.append((m, j))
+    return xy[keep]
 
 
 def decimate(xy: np.ndarray, max_points: int) -> np.ndarray:
@@ -170,13 +214,36 @@ def ellipse_points(mean: np.ndarray, cov: np.ndarray, *, n_sigma: float = 2.0, n
     return mean + circle @ V.T
 
 
+def ellipse_sides(radius: float, tol: float = DRAW_TOLERANCE_M) -> int:
+    """Sides of a regular polygon inscribed in a circle of ``radius`` [m] whose edges stay
+    within ``tol`` of it: the sagitta r(1 − cos(π/n)) ≤ tol, within 12 to 48 sides."""
+    if not radius > tol:
+        return 12
+    n = math.pi / math.acos(max(-1.0, 1.0 - tol / radius))
+    return int(min(48, max(12, math.ceil(n))))
+
+
 def ellipse_segments(
-    means: np.ndarray, covs: np.ndarray, z: float, *, n_sigma: float = 2.0, n: int = 48
+    means: np.ndarray,
+    covs: np.ndarray,
+    z: float,
+    *,
+    n_sigma: float = 2.0,
+    n: int | None = None,
+    tol: float = DRAW_TOLERANCE_M,
 ) -> np.ndarray:
-    """All components' ellipses as one set of closed line segments (K·n, 2, 3)."""
+    """All components' ellipses as one set of closed line segments (Σ nₖ, 2, 3).
+
+    ``n`` sides each, or (None) as few as keep each within ``tol`` of its ellipse
+    (:func:`ellipse_sides` of its major radius).
+    """
     out = []
     for m, c in zip(means, covs, strict=True):
-        p = ellipse_points(m, c, n_sigma=n_sigma, n=n)
+        sides = n
+        if sides is None:
+            major = n_sigma * math.sqrt(max(float(np.linalg.eigvalsh(0.5 * (c + c.T))[-1]), 0.0))
+            sides = ellipse_sides(major, tol)
+        p = ellipse_points(m, c, n_sigma=n_sigma, n=sides)
         out.append(polyline_segments(np.vstack([p, p[:1]]), z))
     return np.concatenate(out) if out else np.zeros((0, 2, 3), np.float32)
 
@@ -352,9 +419,11 @@ class StudioScene:
                 shadow_opacity=0.1,
             )
             self.world = sc.add_frame("/floor/world", axes_length=0.3, axes_radius=0.008)
-            # viser's key + fill directional lights and its environment map; the robot's
-            # shadow on the grid helps to read its height
-            sc.configure_default_lights(enabled=True, cast_shadow=True)
+            # viser's key + fill directional lights and its environment map. Shadows are off
+            # until the operator ticks `Shadows`: the key light's three shadow cascades more
+            # than double the cost of a frame in a software-rendered browser (docs/ui.md,
+            # "Measured"), and the floor-bound robot's shadow says little.
+            sc.configure_default_lights(enabled=True, cast_shadow=False)
         self._sensor: dict[str, viser.SceneNodeHandle] = {}
         self._sensor_key: tuple[float, float, bool, float] | None = None
         self._bones: viser.LineSegmentsHandle | None = None
@@ -432,6 +501,11 @@ class StudioScene:
             raise ValueError(f"unknown scene layer {layer!r}; layers are {list(LAYERS)}")
         with self._lock:
             self.layers[layer].visible = bool(visible)
+
+    def set_shadows(self, on: bool) -> None:
+        """Let the default key light cast shadows (onto the floor grid) or not (the default)."""
+        with self._lock:
+            self.server.scene.configure_default_lights(enabled=True, cast_shadow=bool(on))
 
     # ------------------------------------------------------------------ the Kinect
 
@@ -593,7 +667,9 @@ class StudioScene:
                 base = np.array(PALETTE[i % len(PALETTE)], dtype=np.float64)
                 col = base if sel else base + (255 - base) * 0.6
                 if len(xy) >= 2:
-                    seg = polyline_segments(xy, Z_DEMOS + (0.0005 if sel else 0.0))
+                    seg = polyline_segments(
+                        simplify_polyline(xy), Z_DEMOS + (0.0005 if sel else 0.0)
+                    )
                     groups["selected" if sel else "other"][0].append(seg)
                     groups["selected" if sel else "other"][1].append(
                         np.broadcast_to(col.astype(np.uint8), seg.shape).copy()
@@ -704,7 +780,11 @@ class StudioScene:
             p = np.asarray(path, dtype=np.float64).reshape(-1, 2)
             good = np.all(np.isfinite(p), axis=1)
             p = p[good]
-            seg = polyline_segments(p, Z_PLAN) if len(p) >= 2 else np.zeros((0, 2, 3))
+            seg = (
+                polyline_segments(simplify_polyline(p), Z_PLAN)
+                if len(p) >= 2
+                else np.zeros((0, 2, 3))
+            )
             self._plan = self._lines(self._plan, "/plan/path", seg, PLAN_BLUE, 6.0)
             edges = np.zeros((0, 2, 3), np.float32)
             verts = faces = None
@@ -714,8 +794,8 @@ class StudioScene:
                 if np.max(np.hypot(*(left - right).T)) > 1e-6:
                     edges = np.concatenate(
                         [
-                            polyline_segments(left, Z_BAND_EDGE),
-                            polyline_segments(right, Z_BAND_EDGE),
+                            polyline_segments(simplify_polyline(left), Z_BAND_EDGE),
+                            polyline_segments(simplify_polyline(right), Z_BAND_EDGE),
                         ]
                     )
                     verts, faces = strip_mesh(left, right, Z_BAND)
@@ -910,9 +990,10 @@ class StudioScene:
             )
 
     def set_trail(self, xy: np.ndarray | None) -> None:
-        """The robot's trail so far (K, 2) [m]; decimated to ≤ 2000 points; None hides it."""
+        """The robot's trail so far (K, 2) [m]; decimated to ≤ 2000 points, then simplified to
+        within :data:`DRAW_TOLERANCE_M`; None hides it."""
         with self._lock, self.server.atomic():
-            p = decimate(_finite_rows(xy), TRAIL_MAX_POINTS)
+            p = simplify_polyline(decimate(_finite_rows(xy), TRAIL_MAX_POINTS))
             seg = polyline_segments(p, Z_TRAIL) if len(p) >= 2 else np.zeros((0, 2, 3))
             self._trail = self._lines(self._trail, "/trail/path", seg, TRAIL_RED, 3.5, lazy=True)
 

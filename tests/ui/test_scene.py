@@ -20,6 +20,7 @@ from studio.skeleton import BONES
 from studio.ui import browser as ui_browser
 from studio.ui.browser import CHROMIUM
 from studio.ui.scene import (
+    DRAW_TOLERANCE_M,
     LAYERS,
     TRAIL_MAX_POINTS,
     StudioScene,
@@ -27,6 +28,9 @@ from studio.ui.scene import (
     dashed_segments,
     decimate,
     ellipse_points,
+    ellipse_segments,
+    ellipse_sides,
+    simplify_polyline,
 )
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -233,6 +237,56 @@ def test_polyline_helpers() -> None:
     )
 
 
+def _max_distance(points: np.ndarray, segments: np.ndarray) -> float:
+    """Largest distance [m] from any of ``points`` (n, 2) to the nearest of ``segments``
+    (m, 2, 2)."""
+    a, b = segments[None, :, 0].astype(np.float64), segments[None, :, 1].astype(np.float64)
+    d = b - a
+    rel = points[:, None, :] - a
+    t = np.clip(np.sum(rel * d, axis=2) / np.maximum(np.sum(d * d, axis=2), 1e-300), 0, 1)
+    return float(np.max(np.min(np.linalg.norm(rel - t[..., None] * d, axis=2), axis=1)))
+
+
+def _segments(xy: np.ndarray) -> np.ndarray:
+    return np.stack([xy[:-1], xy[1:]], axis=1)
+
+
+def test_simplified_lines_stay_within_the_tolerance_and_keep_their_ends() -> None:
+    rng = np.random.default_rng(3)
+    # a walk with a turn-back, a noisy stretch and a standing pause (repeated points)
+    t = np.linspace(0, 1, 1500)
+    walk = np.column_stack([np.sin(3 * t) * 2, np.cos(5 * t) - 1]) + rng.normal(0, 0.003, (1500, 2))
+    walk[600:700] = walk[600]
+    out_back = np.vstack([np.column_stack([t, 0 * t]), np.column_stack([t[::-1], 0 * t])])
+    for xy in (walk, out_back):
+        for tol in (0.0005, DRAW_TOLERANCE_M, 0.02):
+            s = simplify_polyline(xy, tol)
+            assert np.array_equal(s[0], xy[0]) and np.array_equal(s[-1], xy[-1])
+            assert _max_distance(xy, _segments(s)) <= tol + 1e-12
+    # the turn-back is kept: distance to the segment, not to the line
+    s = simplify_polyline(out_back)
+    assert len(s) == 3 and s[1, 0] == pytest.approx(1.0)
+    assert len(simplify_polyline(np.column_stack([t, 2 * t]))) == 2  # a straight line
+    smooth = np.column_stack([np.cos(t * np.pi), np.sin(t * np.pi)])  # a half circle of 1 m
+    assert len(simplify_polyline(smooth)) < 40
+    assert len(simplify_polyline(smooth[:2])) == 2 and len(simplify_polyline(smooth[:1])) == 1
+    assert len(simplify_polyline(smooth, 0.0)) == len(smooth)  # no tolerance: all kept
+
+
+def test_ellipses_get_as_few_sides_as_keep_them_within_the_tolerance() -> None:
+    for r in (0.001, 0.05, 0.3, 1.0, 5.0):
+        n = ellipse_sides(r)
+        assert 12 <= n <= 48
+        if 12 < n < 48:
+            assert r * (1 - math.cos(math.pi / n)) <= DRAW_TOLERANCE_M
+            assert r * (1 - math.cos(math.pi / (n - 1))) > DRAW_TOLERANCE_M
+    means = np.array([[0.0, 0.0], [1.0, 1.0]])
+    covs = np.array([np.diag([0.01, 0.0025]), np.diag([0.25, 0.04])])  # 2σ radii 0.2, 1.0 m
+    seg = ellipse_segments(means, covs, 0.005)
+    assert len(seg) == ellipse_sides(0.2) + ellipse_sides(1.0)
+    assert len(ellipse_segments(means, covs, 0.005, n=48)) == 96
+
+
 def test_sensor_pose_maps_sensor_points_like_the_floor_fit(example: SimpleNamespace) -> None:
     f, ws = example.floor, example.workspace
     p = np.array([[0.3, -0.2, 2.5], [0.0, 0.0, 0.0]])
@@ -279,7 +333,11 @@ def test_every_method_draws_and_updates_in_place(
     assert bones.points.shape == (len(BONES), 2, 3)  # every joint tracked → every bone
     assert not server.scene.get_handle_by_name("/demos/label_4").visible
     trail = server.scene.get_handle_by_name("/trail/path")
-    assert len(trail.points) == min(len(run.t), TRAIL_MAX_POINTS) - 1
+    drawn = decimate(run.pose[:, :2], TRAIL_MAX_POINTS)
+    assert 1 <= len(trail.points) <= len(drawn) - 1
+    np.testing.assert_allclose(trail.points[0, 0, :2], drawn[0], atol=1e-5)
+    np.testing.assert_allclose(trail.points[-1, 1, :2], drawn[-1], atol=1e-5)
+    assert _max_distance(drawn, trail.points[:, :, :2]) <= DRAW_TOLERANCE_M + 1e-5
 
 
 def test_skeleton_colours_and_hides_by_confidence(

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 import httpx
+import numpy as np
 import pytest
 
 from studio.ui import browser as b
@@ -28,7 +29,7 @@ pytestmark = pytest.mark.slow
 #: tab -> labels of its inputs (label[for]) and its buttons.
 CONTROLS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "Teach": (
-        ("Name", "Example", "Recording", "Frame", "Replay speed", "Demonstrator"),
+        ("Shadows", "Name", "Example", "Recording", "Frame", "Replay speed", "Demonstrator"),
         (
             "Open example",
             "New",
@@ -223,6 +224,47 @@ def test_gmm_components_changes_the_path_in_the_scene_and_the_api(
     b.wait_for(lambda: b.node_props(page, "/plan/path", "points") != path0)
     page.wait_for_function(f"() => document.body.innerText.includes('K = {k1}, set by hand')")
     shot(page, "learning")
+
+
+_SHADOW_LIGHTS = """() => {
+    let n = 0;
+    window.__viserMutable.scene.traverse((o) => { if (o.isLight && o.castShadow) n += 1; });
+    return n;
+}"""
+
+
+def test_shadows_are_off_until_ticked(page: Any) -> None:
+    assert page.evaluate(_SHADOW_LIGHTS) == 0
+    b.click(b.control(page, "Shadows"))
+    b.wait_for(lambda: page.evaluate(_SHADOW_LIGHTS) > 0)
+    b.click(b.control(page, "Shadows"))
+    b.wait_for(lambda: page.evaluate(_SHADOW_LIGHTS) == 0)
+
+
+def test_arrow_keys_on_a_slider_step_it_and_leave_the_camera_alone(
+    page: Any, api: httpx.Client, service: Any
+) -> None:
+    """viser's camera takes the arrow keys from the document unless an <input> has them; a
+    slider thumb is a <div>, so without web_assets/studio_page.js a held arrow key both steps
+    the slider and drives the camera."""
+    b.tab(page, "Learn")
+    k0 = int(b.slider_value(page, "GMM components"))
+    camera = "() => window.__viserMutable.camera.position.toArray()"
+    before = page.evaluate(camera)
+    thumb = b.slider_thumb(page, "GMM components")
+    thumb.focus()
+    page.keyboard.down("ArrowRight")
+    time.sleep(0.5)  # held: the camera would move every frame
+    page.keyboard.up("ArrowRight")
+    b.wait_for(lambda: session(api, service)["params"]["skill"]["n_components"] == k0 + 1)
+    assert int(b.slider_value(page, "GMM components")) == k0 + 1
+    np.testing.assert_allclose(page.evaluate(camera), before, atol=1e-9)
+    thumb.press("ArrowLeft")
+    b.wait_for(
+        lambda: (
+            (s := session(api, service))["learned"] and s["learned"]["skill"]["n_components"] == k0
+        )
+    )
 
 
 def test_a_patch_from_the_api_moves_the_sliders(page: Any, api: httpx.Client, service: Any) -> None:

@@ -108,6 +108,7 @@ from studio.pipeline.trajectory import parse_trajectory
 from studio.session import (
     RUN_SERIES,
     VIDEO_EXTENSIONS,
+    LearnedResult,
     Session,
     Video,
     check_demo_refs,
@@ -134,6 +135,11 @@ __all__ = [
 #: The streamed columns of a run that progress events carry (``samples``), each a list.
 PROGRESS_SERIES: tuple[str, ...] = RUN_SERIES
 #: Job statuses; the last four are final.
+#: Seconds a change must rest after its preview (skill.n_components "auto",
+#: :meth:`Session.preview_learn`) before the automatic choice of K starts: a newer change in
+#: that time supersedes it at no cost.
+PREVIEW_REST_S = 0.15
+
 JOB_STATUSES: tuple[str, ...] = ("queued", "running", "done", "failed", "cancelled", "superseded")
 JobStatus = Literal["queued", "running", "done", "failed", "cancelled", "superseded"]
 _FINAL = frozenset(JOB_STATUSES[2:])
@@ -678,6 +684,7 @@ class _Worker:
         cancel = cur.cancel.is_set if cur is not None and cur.kind == "learn" else None
         try:
             if not fresh:
+                self._preview(cancel)
                 s.learn(cancel=cancel)
         except RunCancelled:
             raise
@@ -690,6 +697,38 @@ class _Worker:
             self.changed(inputs=False)
             self.publish("learned", learned=view)
         return view
+
+    def _preview(self, cancel: Callable[[], bool] | None) -> None:
+        """Publish :meth:`Session.preview_learn` (the skill at the K chosen last, while
+        ``"auto"`` chooses again) as a ``"learned"`` event whose view says ``provisional``.
+
+        Not saved and not kept as the session's result: the snapshot shows it until the full
+        result, or the next change, replaces it. A failure here is left to the full learning to
+        report; a newer change waiting stops the learning before the long part.
+        """
+        try:
+            got = self.session.preview_learn()
+        except StudioError:
+            return
+        if got is None:
+            return
+        learned, ellipses = got
+        components = None
+        if ellipses is not None:
+            components = {"means": _floats(ellipses[0]), "covariances": _floats(ellipses[1])}
+        view = self._learned_view(learned, components=components)
+        with self.lock:
+            self.snapshot.set("learned", view)
+        self.publish("learned", learned=view)
+        # The rule's many fits start once the change has rested PREVIEW_REST_S: while the
+        # operator drags a slider each step costs the one fit, and the browser keeps the CPU.
+        with self.cv:
+            self.cv.wait_for(
+                lambda: bool(self.queue) or (cancel is not None and cancel()),
+                timeout=PREVIEW_REST_S,
+            )
+        if cancel is not None and cancel():
+            raise RunCancelled("learning superseded by a newer change after its preview")
 
     def model_selection(self) -> dict[str, Any]:
         if self.session.kind == "arm":
@@ -1069,24 +1108,35 @@ class _Worker:
         s = self.session
         return [_recording_view(src, s.videos.get(src.id)) for src in s.sources]
 
-    def _learned_view(self) -> dict[str, Any] | None:
+    def _learned_view(
+        self,
+        preview: LearnedResult | None = None,
+        *,
+        components: dict[str, Any] | None = None,
+    ) -> dict[str, Any] | None:
+        """The session's learned result as JSON, or ``preview`` (:meth:`_preview`: then
+        ``provisional`` is true and ``components`` are the preview's)."""
         s = self.session
-        if s.learned is None:
+        learned = preview or s.learned
+        if learned is None:
             return None
         if s.kind == "arm":
             return self._arm_learned_view()
-        plan = s.learned.plan
+        plan = learned.plan
         # The components only for the skill that learnt this result (the pipeline has it
         # cached): a stale one would fit the new skill here, which the next learning does.
-        current = s.learned_is_current()
+        current = preview is not None or s.learned_is_current()
+        if preview is None and current:
+            components = self._components_view(plan)
         return {
-            "params": s.learned.params.model_dump(mode="json"),
+            "params": learned.params.model_dump(mode="json"),
             "stale": not current,
-            **jsonable(s.learned.report),
+            "provisional": preview is not None,
+            **jsonable(learned.report),
             "t": _floats(plan.t),
             "path": _floats(plan.path),
             "band_m": _floats(plan.band_m),
-            "components": self._components_view(plan) if current else None,
+            "components": components if current else None,
         }
 
     def _components_view(self, plan: Plan) -> dict[str, Any] | None:
@@ -1114,6 +1164,7 @@ class _Worker:
             "kind": "arm",
             "params": s.learned.params.model_dump(mode="json"),
             "stale": not s.learned_is_current(),
+            "provisional": False,
             **report,
             "gesture": plan.gesture,
             "gestures": report.get("gestures", [plan.gesture]),
@@ -2125,7 +2176,12 @@ class Hub:
         w = self._worker(sid)
         with w.lock:
             view = w.snapshot.values["learned"]
-        if view is not None and not view["stale"] and not w.pending_edits():
+        if (
+            view is not None
+            and not view["stale"]
+            and not view.get("provisional")
+            and not w.pending_edits()
+        ):
             f: Future[dict[str, Any]] = Future()
             f.set_result(view)
             return f

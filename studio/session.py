@@ -317,6 +317,36 @@ class Session:
         )
         return self.learned
 
+    def preview_learn(self) -> tuple[LearnedResult, tuple[Any, Any] | None] | None:
+        """A quick look at what :meth:`learn` is about to give, or None when there is none.
+
+        On a mobile session whose ``skill.n_components`` is ``"auto"`` (DMP+GMR or GMM/GMR over
+        time), learning fits every candidate K on held-out demonstrations first: a few hundred
+        milliseconds. The preview is the one fit at the K the last learned result had (the
+        rule's choice then, or the operator's), for the current parameters: the result
+        :meth:`learn` gives when the rule keeps that K (:meth:`Pipeline.preview`). Returned
+        with the floor ellipses (means (K, 2), covariances (K, 2, 2), or None); ``learned``
+        is not changed. None when the session is not such a session, has no earlier result of
+        the same method, or the full result is computed already (then learning is quick).
+        """
+        lr = self.learned
+        p = self.params.skill
+        if self.kind != "mobile" or lr is None or p.n_components != "auto":
+            return None
+        if p.method == "dmp" or lr.params.skill.method != p.method:
+            return None
+        k = (lr.report.get("skill") or {}).get("n_components")
+        if not isinstance(k, int) or isinstance(k, bool) or k < 1:
+            return None
+        pipe = self.pipeline
+        if pipe.skill_is_cached():
+            return None
+        report, plan, ellipses = pipe.preview(k)
+        learned = LearnedResult(
+            params=self.params, plan=plan, report=report, inputs=self.inputs_fingerprint()
+        )
+        return learned, ellipses
+
     def track_steps(
         self, *, cancel: Callable[[], bool] | None = None, chunk_steps: int = 50
     ) -> Iterator[TrackProgress]:

@@ -245,6 +245,11 @@ class LearnedView(_Out):
 
     params: Params
     stale: bool = Field(description="the session's parameters changed since (learning ones)")
+    provisional: bool = Field(
+        False,
+        description='a preview while skill.n_components "auto" chooses K again: the skill '
+        "at the K chosen last, for these parameters; the final view follows",
+    )
     skill: SkillReport
     plan: PlanReport
     workspace: dict[str, Any]

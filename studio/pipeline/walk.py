@@ -493,6 +493,35 @@ class Pipeline:
 
         return self.cache.get("skill", self._skill_key(), compute)
 
+    def skill_is_cached(self) -> bool:
+        """Whether the skill of the current parameters is computed already (asking is cheap)."""
+        return self.cache.peek("skill", self._skill_key()) is not None
+
+    def preview(
+        self, n_components: int
+    ) -> tuple[dict[str, Any], Plan, tuple[np.ndarray, np.ndarray] | None]:
+        """The learning report, the plan and the floor ellipses (None when there are none) with
+        the mixture's K held at ``n_components``, the parameters left as they are.
+
+        With ``skill.n_components = "auto"`` the rule fits every candidate K on held-out
+        demonstrations before the final fit; this is the one fit at the K it chose last, which
+        is the final result whenever the rule keeps that K. The report's
+        ``n_components_requested`` is the parameters' own (``"auto"``).
+        """
+        saved = self.params
+        self.params = apply_patch(saved, {"skill.n_components": int(n_components)})
+        try:
+            report = self.learning_report()
+            plan = self.plan()
+            try:
+                ellipses: tuple[np.ndarray, np.ndarray] | None = self.component_ellipses(plan)
+            except StudioError:
+                ellipses = None
+        finally:
+            self.params = saved
+        report["skill"]["n_components_requested"] = saved.skill.n_components
+        return report, plan, ellipses
+
     def model_selection(self) -> learn.ModelSelection:
         """BIC/AIC and held-out curves over K for the current demonstrations and skill settings."""
 

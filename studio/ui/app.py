@@ -1077,7 +1077,9 @@ class Studio:
     def _draw_k_note(self) -> None:
         k = self.params.get("skill", {}).get("n_components")
         chosen = ((self.learned or {}).get("skill") or {}).get("n_components")
-        if k == "auto":
+        if k == "auto" and (self.learned or {}).get("provisional"):
+            text = f"K = {chosen}, as chosen last; choosing automatically again…"
+        elif k == "auto":
             text = f"K = {chosen if chosen is not None else '?'}, chosen automatically"
         else:
             text = f"K = {k}, set by hand (Auto: choose by held-out likelihood)"
@@ -1301,6 +1303,8 @@ class Studio:
             return
         sk, plan = learned.get("skill") or {}, learned.get("plan") or {}
         stale = " (stale: learning again…)" if learned.get("stale") else ""
+        if learned.get("provisional"):
+            stale = " (a preview at the K chosen last: Auto is choosing K again…)"
         self.panels.learn_status.content = (
             f"Learnt from {len(sk.get('demonstrations', []))} demonstration(s): K = "
             f"{sk.get('n_components')}, Gᵖ = {sk.get('stiffness', 0):.1f}, Gᵛ = "

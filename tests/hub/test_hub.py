@@ -255,8 +255,10 @@ def test_a_change_supersedes_the_learning_running_for_the_old_parameters(
     outcomes: list[str] = []
 
     def held(*args: Any, **kwargs: Any) -> Any:
-        # The first fit waits until the next change has been submitted, so that the change
-        # certainly arrives while this learning runs.
+        if args[1] != "auto":  # the preview at the K chosen last (one quick fit) passes
+            return real(*args, **kwargs)
+        # The first full fit waits until the next change has been submitted, so that the
+        # change certainly arrives while this learning runs.
         if not outcomes:
             started.set()
             assert go.wait(30)
@@ -275,10 +277,55 @@ def test_a_change_supersedes_the_learning_running_for_the_old_parameters(
     second = hub.patch_params(c_shape, {"skill.stiffness": 130.0})
     go.set()
     second.result(60)
-    learned = until(sub, "learned")["learned"]
+    learned = final_learned(sub)
     assert learned["params"]["skill"]["stiffness"] == 130.0
     assert outcomes == ["cancelled", "stiffness 130"]
     assert hub.session(c_shape)["learned"]["stale"] is False
+
+
+def final_learned(sub: Subscription) -> dict[str, Any]:
+    """The next learned view that is not a preview (``provisional``)."""
+    while (learned := until(sub, "learned")["learned"])["provisional"]:
+        pass
+    return learned
+
+
+def test_auto_k_shows_a_preview_at_the_k_chosen_last_then_the_result(
+    hub: Hub, c_shape: str
+) -> None:
+    sub = hub.subscribe(c_shape, snapshot=False)
+    before = hub.session(c_shape)["learned"]
+    k0 = before["skill"]["n_components"]
+    assert before["params"]["skill"]["n_components"] == "auto" and not before["provisional"]
+    hub.patch_params(c_shape, {"skill.stiffness": 150.0}).result(30)
+    preview = until(sub, "learned")["learned"]
+    assert preview["provisional"] and not preview["stale"]
+    assert preview["params"]["skill"]["stiffness"] == 150.0
+    assert preview["skill"]["n_components"] == k0
+    assert preview["skill"]["n_components_requested"] == "auto"
+    assert preview["components"] is not None and len(preview["components"]["means"]) == k0
+    assert preview["path"] != before["path"]
+    asked = hub.learn(c_shape).result(30)  # a script asking gets the result, not the preview
+    assert asked["provisional"] is False and asked["params"] == preview["params"]
+    final = final_learned(sub)
+    assert final["path"] == asked["path"]
+    assert final["params"] == preview["params"] and not final["stale"]
+    if final["skill"]["n_components"] == k0:  # the rule kept K: the preview was the result
+        assert final["path"] == preview["path"]
+    got = hub.session(c_shape)["learned"]
+    assert got["provisional"] is False and got["path"] == final["path"]
+
+    # A new goal keeps the skill (computed already): planning is quick, no preview.
+    goal = [v + 0.2 for v in final["plan"]["goal_xy"]]
+    hub.patch_params(c_shape, {"plan.goal_xy": goal}).result(30)
+    moved = until(sub, "learned")["learned"]
+    assert moved["provisional"] is False and moved["skill"] == final["skill"]
+    # K set by hand: one fit, no preview.
+    hub.patch_params(c_shape, {"skill.n_components": 3}).result(30)
+    assert until(sub, "learned")["learned"]["provisional"] is False
+    hub.patch_params(c_shape, {"skill.stiffness": 170.0}).result(30)
+    only = until(sub, "learned")["learned"]
+    assert only["provisional"] is False and only["params"]["skill"]["stiffness"] == 170.0
 
 
 def test_a_refused_patch_raises_at_once_and_changes_nothing(hub: Hub, c_shape: str) -> None:

@@ -616,25 +616,44 @@ def polyline_distance(a: ArrayLike, b: ArrayLike) -> float:
     The larger of: the farthest any vertex of ``a`` lies from the polyline ``b`` (segments, not
     just vertices), and the farthest any vertex of ``b`` lies from ``a``. Both directions count:
     a path that cuts a loop's turn has all its points near the demonstration, but not the
-    demonstration's points near it.
+    demonstration's points near it. Exact (:func:`point_polyline_distances`).
     """
     A = np.asarray(a, dtype=np.float64)
     B = np.asarray(b, dtype=np.float64)
+    return max(
+        float(point_polyline_distances(A, B).max()), float(point_polyline_distances(B, A).max())
+    )
 
-    def one_way(P: FloatArray, Q: FloatArray) -> float:
-        if Q.shape[0] == 1:
-            return float(np.max(np.linalg.norm(P - Q[0], axis=1)))
-        q0, seg = Q[:-1], np.diff(Q, axis=0)
-        L2 = np.maximum(np.einsum("kd,kd->k", seg, seg), 1e-300)
-        best = np.full(P.shape[0], np.inf)
-        for i in range(0, P.shape[0], 512):  # bounded memory: (512, P-1, D) at a time
-            p = P[i : i + 512, None, :]
-            u = np.clip(np.einsum("nkd,kd->nk", p - q0[None], seg) / L2, 0.0, 1.0)
-            d2 = np.sum((p - q0[None] - u[:, :, None] * seg[None]) ** 2, axis=2)
-            best[i : i + 512] = d2.min(axis=1)
-        return float(np.sqrt(best.max()))
 
-    return max(one_way(A, B), one_way(B, A))
+def point_polyline_distances(points: ArrayLike, line: ArrayLike) -> FloatArray:
+    """Each point's (n, D) distance to the polyline ``line`` (m, D): (n,), exact.
+
+    The nearest vertex, at distance d_v, bounds the answer; a segment of length L whose
+    midpoint lies farther than d_v + L/2 cannot come nearer (every point of it is within L/2 of
+    the midpoint), so only segments with midpoints within d_v + L_max/2 are measured (k-d trees
+    over the vertices and the midpoints), each as min_u ‖p − (q_k + u·(q_k+1 − q_k))‖, u ∈ [0, 1].
+    """
+    from scipy.spatial import cKDTree
+
+    P = np.asarray(points, dtype=np.float64)
+    Q = np.asarray(line, dtype=np.float64)
+    if Q.shape[0] == 1:
+        return np.linalg.norm(P - Q[0], axis=1)
+    d_vertex, _ = cKDTree(Q).query(P)
+    q0, seg = Q[:-1], np.diff(Q, axis=0)
+    length = np.sqrt(np.einsum("kd,kd->k", seg, seg))
+    near = cKDTree(q0 + 0.5 * seg).query_ball_point(P, d_vertex + 0.5 * length.max() + 1e-12)
+    counts = np.fromiter((len(c) for c in near), dtype=np.intp, count=len(near))
+    if counts.sum() == 0:
+        return d_vertex
+    i = np.repeat(np.arange(len(P)), counts)
+    k = np.fromiter((j for c in near for j in c), dtype=np.intp, count=int(counts.sum()))
+    rel = P[i] - q0[k]
+    u = np.clip(np.einsum("nd,nd->n", rel, seg[k]) / np.maximum(length[k] ** 2, 1e-300), 0.0, 1.0)
+    d = np.linalg.norm(rel - u[:, None] * seg[k], axis=1)
+    best = d_vertex.copy()
+    np.minimum.at(best, i, d)
+    return best
 
 
 def on_normalised_time(demo: ArrayLike, times: ArrayLike, s: ArrayLike) -> FloatArray:

@@ -10,6 +10,7 @@ import pytest
 
 from studio.learn import fit_dmp_gmr, mean_demonstration, polyline_distance
 from studio.learn.dmp import frame_weight, gate, similarity
+from studio.learn.skills import point_polyline_distances
 
 DT = 1 / 30
 REAL_BVH = Path(__file__).parents[2] / "sessions/real/pymo_AV_8Walk_Meredith_HVHA_Rep1.bvh.gz"
@@ -178,3 +179,32 @@ def test_a_skill_stored_before_the_gate_loads_with_its_old_behaviour() -> None:
     assert old.start_velocity is None and old.frame_weight == 1.0
     back = DmpGmrSkill.from_arrays(skill.to_arrays())
     np.testing.assert_array_equal(back.rollout().path, skill.rollout().path)
+
+
+def _brute_point_polyline(P: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """Every point against every segment: the reference for the pruned search."""
+    if len(Q) == 1:
+        return np.linalg.norm(P - Q[0], axis=1)
+    q0, seg = Q[:-1], np.diff(Q, axis=0)
+    L2 = np.maximum(np.sum(seg * seg, axis=1), 1e-300)
+    u = np.clip(np.einsum("nkd,kd->nk", P[:, None] - q0[None], seg) / L2, 0, 1)
+    return np.sqrt(np.sum((P[:, None] - q0[None] - u[..., None] * seg[None]) ** 2, axis=2).min(1))
+
+
+def test_point_to_polyline_distances_are_exact() -> None:
+    rng = np.random.default_rng(7)
+    for trial in range(300):
+        D, n, m = int(rng.integers(1, 4)), int(rng.integers(1, 60)), int(rng.integers(1, 60))
+        P = rng.normal(size=(n, D)) * rng.uniform(0.01, 5)
+        Q = np.cumsum(rng.normal(size=(m, D)) * rng.uniform(0.001, 2), axis=0)
+        if trial % 7 == 0 and m > 6:
+            Q[3:6] = Q[3]  # a standing pause: zero-length segments
+        if trial % 11 == 0:
+            Q[:] = Q[0]  # all in one place
+        np.testing.assert_allclose(
+            point_polyline_distances(P, Q), _brute_point_polyline(P, Q), rtol=0, atol=1e-12
+        )
+    # one long segment beside many short ones: the long one is nearest
+    short = np.column_stack([np.linspace(10, 11, 50), np.ones(50)])
+    Q = np.vstack([np.array([[0.0, 0.0], [10.0, 0.0]]), short])
+    assert point_polyline_distances(np.array([[5.0, 0.3]]), Q)[0] == pytest.approx(0.3)

@@ -27,7 +27,9 @@ precision. Results are always reported in the caller's units.
 
 from __future__ import annotations
 
+import functools
 import math
+import threading
 from collections.abc import Callable, Sequence
 from typing import Literal
 
@@ -196,6 +198,57 @@ class GaussianMixture:
         self._converged = bool(converged)
         self._history = hist
 
+    @classmethod
+    def _from_fit(
+        cls,
+        priors: FloatArray,
+        means: FloatArray,
+        covariances: FloatArray,
+        n_iter: int,
+        converged: bool,
+        history: list[float],
+    ) -> GaussianMixture:
+        """The model :func:`fit_gmm` found: the constructor's arithmetic without its checks.
+
+        The fit's arrays are finite, of matching shapes, with positive priors and exactly
+        symmetric covariances, so the checks (a quarter of a small fit's fixed cost) are
+        skipped; the derived arrays (normalised priors, scale, Cholesky factors) are computed
+        exactly as ``__init__`` computes them, so that the model equals
+        ``GaussianMixture(**model.as_arrays())`` bit for bit. Falls back on ``__init__`` (and its
+        errors) if a factorisation fails.
+        """
+        K = priors.shape[0]
+        w = priors
+        if abs(w.sum() - 1.0) > 4.0 * K * np.finfo(np.float64).eps:
+            w = w / w.sum()
+        S = covariances
+        # the values __init__ computes (np.outer(a, b) is a[:, None] * b), without the wrappers
+        scale = np.sqrt(np.maximum.reduce(S.diagonal(0, 1, 2), axis=0))
+        try:
+            L = np.linalg.cholesky(S / (scale[:, None] * scale))
+        except np.linalg.LinAlgError:
+            return cls(
+                priors=priors,
+                means=means,
+                covariances=covariances,
+                n_iter=n_iter,
+                converged=converged,
+                log_likelihood_history=history,
+            )
+        hist = np.array(history, dtype=np.float64)
+        for a in (w, means, S, hist, scale, L):
+            a.setflags(write=False)
+        self = cls.__new__(cls)
+        self._priors = w
+        self._means = means
+        self._covs = S
+        self._scale = scale
+        self._L = L
+        self._n_iter = int(n_iter)
+        self._converged = bool(converged)
+        self._history = hist
+        return self
+
     # ------------------------------------------------------------------ attributes
     @property
     def priors(self) -> FloatArray:
@@ -340,13 +393,37 @@ def _dims(dims: Sequence[int], D: int, name: str) -> list[int]:
 
 
 # ---------------------------------------------------------------------- initialisation
-def _kmeans_plus_plus(Z: FloatArray, K: int, n_starts: int, rng: np.random.Generator) -> FloatArray:
+def _kmeans_data(Z: FloatArray) -> FloatArray:
+    """[zᵀ; 1; ‖z‖²] of the (standardised) data, shape (D + 2, N), rows contiguous.
+
+    Every squared distance the k-means start needs is one product with it:
+    ‖z_m − z_n‖² = [−2 z_m, ‖z_m‖², 1] · [z_n; 1; ‖z_n‖²] (k-means++ candidates, data points),
+    ‖c − z_n‖² − ‖z_n‖² = [−2c, ‖c‖²] · [z_n; 1] (Lloyd's centres: its first D + 1 rows), and the
+    transpose of those rows, [z, 1], turns a one-hot assignment into centroid sums and counts.
+    :class:`_Features` builds its monomials in the same buffer, so the fit gets it for free.
+    """
+    N, D = Z.shape
+    B = np.empty((D + 2, N))
+    B[:D] = Z.T
+    B[D] = 1.0
+    np.einsum("dn,dn->n", B[:D], B[:D], out=B[D + 1])
+    return B
+
+
+def _kmeans_plus_plus(
+    Z: FloatArray, K: int, n_starts: int, rng: np.random.Generator, B: FloatArray | None = None
+) -> FloatArray:
     """Greedy k-means++ initial centres for ``n_starts`` independent starts, shape (S, K, D).
 
     Arthur & Vassilvitskii, "k-means++: the advantages of careful seeding" (2007), greedy form
     as in scikit-learn: each new centre is the best (lowest potential) of 2 + ln K candidates
     drawn with probability ∝ D²(x). The starts are drawn side by side (one array operation per
-    centre for all of them), so S starts cost little more than one.
+    centre for all of them), so S starts cost little more than one. ``B`` is
+    :func:`_kmeans_data` of ``Z`` (built here when not given).
+
+    Per centre: one cumulative sum over all starts' D² (flattened, so it increases across the
+    starts and one ``searchsorted`` draws every start's candidates), then one product
+    [−2 z, ‖z‖², 1]_cand · B for the candidates' squared distances to every point.
 
     Raises :class:`DataError` when the data has fewer than K distinct rows (the D² potential
     reaches zero before K centres are placed).
@@ -354,49 +431,44 @@ def _kmeans_plus_plus(Z: FloatArray, K: int, n_starts: int, rng: np.random.Gener
     N, D = Z.shape
     S = n_starts
     T = 2 + int(math.log(K))
-    z2 = np.einsum("nd,nd->n", Z, Z)
-    Zm = np.empty((D + 1, N))  # [−2 zᵀ; 1]: [c, ‖c‖²] · [−2z; 1] + ‖z‖² = ‖z − c‖²
-    np.multiply(Z.T, -2.0, out=Zm[:-1])
-    Zm[-1] = 1.0
+    if B is None:
+        B = _kmeans_data(Z)
+    A = np.empty((N, D + 2))  # row n: [−2 z_n, ‖z_n‖², 1]
+    np.multiply(Z, -2.0, out=A[:, :D])
+    A[:, D] = B[D + 1]
+    A[:, D + 1] = 1.0
     rows = np.arange(S)
-    centres = np.empty((S, K, D))
-    centres[:, 0] = Z[rng.integers(N, size=S)]
-    d2 = _sq_dist(centres[:, 0], Zm, z2)  # (S, N)
     offset = rows[:, None] * N
+    last = offset + (N - 1)  # each start's last flat index
+    idx = np.empty((S, K), dtype=np.intp)  # the chosen rows of Z
+    idx[:, 0] = rng.integers(N, size=S)
+    # all the uniform draws at once: the same stream, in the same order, as one draw per centre
+    u = rng.random((K - 1, S, T))
+    d2 = A[idx[:, 0]] @ B  # (S, N)
+    np.maximum(d2, 0.0, out=d2)  # rounding: the squared distance of a point to itself
+    lo = np.zeros((S, 1))
     for k in range(1, K):
-        cum = np.cumsum(d2, axis=1)
-        pot = cum[:, -1:]
+        cum = np.cumsum(d2)  # (S N,): start s's weights are cum[sN : (s+1)N] − cum[sN − 1]
+        hi = cum[N - 1 :: N, None]
+        lo[1:] = hi[:-1]
+        pot = hi - lo
         if pot.min() <= 0.0:
             raise DataError(f"X has {k} distinct rows, fewer than n_components={K}")
-        # one searchsorted for all starts: row s's normalised cumulative sum is shifted to [s, s+1]
-        cum /= pot
-        cum += rows[:, None]
-        u = rng.random((S, T)) + rows[:, None]
-        cand = np.searchsorted(cum.ravel(), u, side="right")
-        cand = np.clip(cand - offset, 0, N - 1)  # (S, T) row indices into Z
-        C = Z[cand]  # (S, T, D)
-        d2_cand = _sq_dist(C.reshape(S * T, D), Zm, z2).reshape(S, T, N)
+        cand = np.searchsorted(cum, u[k - 1] * pot + lo, side="right")
+        np.minimum(cand, last, out=cand)  # a draw that rounds up to the end of its start
+        cand -= offset  # (S, T) rows of Z
+        d2_cand = (A[cand.ravel()] @ B).reshape(S, T, N)
         np.minimum(d2_cand, d2[:, None, :], out=d2_cand)
         best = np.argmin(d2_cand.sum(axis=2), axis=1)
-        centres[:, k] = C[rows, best]
+        idx[:, k] = cand[rows, best]
         d2 = d2_cand[rows, best]
-    return centres
-
-
-def _sq_dist(C: FloatArray, Zm: FloatArray, z2: FloatArray) -> FloatArray:
-    """‖z_n − c_m‖² (M, N), clipped at 0 (rounding), by one product with ``Zm`` = [−2 zᵀ; 1]."""
-    M, D = C.shape
-    aug = np.empty((M, D + 1))
-    aug[:, :-1] = C
-    aug[:, -1] = np.einsum("md,md->m", C, C)
-    out = aug @ Zm
-    out += z2
-    return np.maximum(out, 0.0, out=out)
+        np.maximum(d2, 0.0, out=d2)
+    return Z[idx]
 
 
 def _lloyd(
-    Z: FloatArray, centres: FloatArray, thresh: float
-) -> tuple[NDArray[np.intp], FloatArray]:
+    Z: FloatArray, centres: FloatArray, thresh: float, B: FloatArray | None = None
+) -> tuple[FloatArray, FloatArray]:
     """Lloyd's k-means from ``centres`` (S, K, D), all S starts side by side, to convergence.
 
     A start stops when its centres moved by at most ``thresh`` in total squared distance
@@ -404,94 +476,140 @@ def _lloyd(
     changes moves them by exactly 0), or after 100 iterations; a stopped start leaves the batch,
     so one slow start does not make the others pay for its iterations. The labels are those of
     the final centres. An empty cluster takes the point its start serves worst, as in
-    scikit-learn. Returns ``(labels (S, N), inertia (S,))``, the inertia being
-    Σ_n ‖z_n − c_label(n)‖².
+    scikit-learn. ``B`` is :func:`_kmeans_data` of ``Z`` (built here when not given). Returns
+    ``(onehot (S, K, N), inertia (S,))``: each start's final assignment as indicator rows
+    (labels: ``onehot.argmax(axis=1)``) and Σ_n ‖z_n − c_label(n)‖². A start that stops at a
+    fixed point (no centre moved) already has its final assignment; only one that stopped on
+    the tolerance needs the extra nearest-centre pass to its final centres.
 
-    Each iteration is a handful of whole-array operations on the starts still running: the
-    squared distances (less the common ‖z‖²) come from one matrix product of [c, ‖c‖²] with
-    [−2z; 1]; the
-    assignment is the indicator d2 == min_k d2 (a fast reduction, where argmin over a short axis
-    is slow in numpy), which is also the one-hot matrix whose product with [z, 1] gives the
-    centroid sums and the counts. A tie (a point equidistant to two centres) would count twice,
-    which the counts show; it is resolved by argmin.
+    Each iteration is a handful of whole-array operations on the starts still running (about
+    10, at 1–4 µs each for N ≈ 1000: numpy's per-call cost is most of it): the squared
+    distances (less the common ‖z‖²) come from one matrix product of [c, ‖c‖²] with [−2z; 1];
+    the assignment is the indicator d2 == min_k d2 (a fast reduction, where argmin over a short
+    axis is slow in numpy), written straight into a float array: the one-hot matrix whose
+    product with [z, 1] gives the centroid sums and the counts. A tie (a point equidistant to
+    two centres) would count twice, which the counts show; it is then resolved by argmin.
     """
     S, K, D = centres.shape
     N = Z.shape[0]
-    Z1 = np.empty((N, D + 1))
-    Z1[:, :-1] = Z
-    Z1[:, -1] = 1.0
+    if B is None:
+        B = _kmeans_data(Z)
+    Z1 = B[: D + 1].T  # [z, 1] (N, D + 1): a transposed view, which BLAS takes as it is
     Zm = np.empty((D + 1, N))  # [−2 zᵀ; 1]: [c, ‖c‖²] · [−2z; 1] = ‖c‖² − 2 c·z
-    np.multiply(Z.T, -2.0, out=Zm[:-1])
-    Zm[-1] = 1.0
-    z2 = np.einsum("nd,nd->n", Z, Z)
-    aug = np.empty((S, K, D + 1))  # the running starts' centres, each with its ‖c‖²
-    aug[:, :, :-1] = centres
+    np.multiply(B[:D], -2.0, out=Zm[:D])
+    Zm[D] = 1.0
+    aug_buf, G_buf = np.empty((S * K, D + 1)), np.empty((S * K, D + 1))
+    aug = aug_buf  # the running starts' [c, ‖c‖²], start-major: the first R K rows of aug_buf
+    aug[:, :D] = centres.reshape(S * K, D)
+    np.einsum("md,md->m", aug[:, :D], aug[:, :D], out=aug[:, D])
+    onehot_out = np.empty((S, K, N))
+    inertia = np.empty(S)
+    final = np.empty((S, K, D + 1))  # the final centres of the starts that need one more pass
+    again = []  # those starts: stopped on the tolerance (or the cap), not at a fixed point
+    # work buffers, with their views for R running starts (R changes at most S − 1 times)
+    d2_buf, oh_buf = np.empty((S * K, N)), np.empty((S * K, N))
+    near_buf = np.empty((S, 1, N))
     run = np.arange(S)  # the starts still iterating
-    cur = aug
+    R = 0
     for _ in range(_LLOYD_MAX_ITER):
-        d2, onehot, sums = _assign(cur, Zm, Z1)
-        counts = sums[:, :, -1:]
-        if counts.min() == 0.0:
-            onehot = _fill_empty(d2 + z2, onehot, counts[:, :, 0])
-            sums = onehot @ Z1
-            counts = sums[:, :, -1:]
-            if counts.min() == 0.0:
-                # a cluster can still be empty when duplicates leave fewer distinct points than
-                # K: it keeps its centre
-                sums = np.where(counts > 0, sums, cur)
-                counts = np.maximum(counts, 1.0)
-        # the new centres, in place of the sums; the last column becomes 1 (overwritten later)
-        sums /= counts
-        step = sums[:, :, :-1] - cur[:, :, :-1]
-        shift = np.einsum("skd,skd->s", step, step)
-        done = shift <= thresh
-        n_done = np.count_nonzero(done)
-        if n_done == run.size:
-            aug[run] = sums
-            break
-        if n_done:
-            aug[run[done]] = sums[done]
-            run, cur = run[~done], sums[~done]
+        if run.size != R:
+            R = run.size
+            d2, onehot = d2_buf[: R * K], oh_buf[: R * K]
+            d2_3, onehot_3, nearest = d2.reshape(R, K, N), onehot.reshape(R, K, N), near_buf[:R]
+            n_points = R * N
+            # the new centres' views in both buffers: they swap roles every iteration
+            G = G_buf[: R * K]
+            c, cnt, c2 = G[:, :D], G[:, D:], G[:, D]
+            other = aug_buf[: R * K]
+            c_o, cnt_o, c2_o = other[:, :D], other[:, D:], other[:, D]
+        np.matmul(aug, Zm, out=d2)  # ‖c‖² − 2 c·z
+        np.minimum.reduce(d2_3, axis=1, keepdims=True, out=nearest)
+        np.equal(d2_3, nearest, out=onehot_3)
+        np.matmul(onehot, Z1, out=G)  # centroid sums, then counts
+        fixed = True  # the assignment is onehot (no tie to break, no cluster to refill)
+        if np.minimum.reduce(cnt, axis=None) == 0.0 or np.add.reduce(cnt, axis=None) != n_points:
+            G[...] = _repair(d2_3, Z1, B[D + 1], aug)
+            fixed = False
+        np.divide(c, cnt, out=c)  # the new centres
+        step = c - aug[:, :D]
+        if R == 1:  # the usual end: one slow start left; a dot product is a third of einsum's cost
+            shift = [float(np.vdot(step, step))]
         else:
-            cur = sums
+            # per start Σ_kd step², as R dot products (a batched product beats einsum here)
+            shift = np.matmul(step.reshape(R, 1, K * D), step.reshape(R, K * D, 1)).ravel().tolist()
+        np.einsum("md,md->m", c, c, out=c2)
+        done = [sh <= thresh for sh in shift]
+        if not any(done):
+            # the new centres become the current ones; the views move to the other buffer
+            aug, aug_buf, G_buf = G, G_buf, aug_buf
+            G, c, cnt, c2, other, c_o, cnt_o, c2_o = other, c_o, cnt_o, c2_o, G, c, cnt, c2
+            continue
+        G3 = G.reshape(R, K, D + 1)
+        for r in np.flatnonzero(done):
+            s = int(run[r])
+            if shift[r] == 0.0 and fixed:
+                # a fixed point: these centres are the last ones, this assignment is final
+                onehot_out[s] = onehot_3[r]
+                inertia[s] = np.sum(nearest[r])
+            else:
+                final[s] = G3[r]
+                again.append(s)
+        if all(done):
+            break
+        keep = np.logical_not(done)
+        run = run[keep]
+        aug = aug_buf[: run.size * K]
+        aug[...] = G3[keep].reshape(-1, D + 1)
+        R = 0
     else:
-        aug[run] = cur
-    d2, onehot, _ = _assign(aug, Zm, Z1)
-    labels = (np.arange(K, dtype=np.float64) @ onehot).astype(np.intp)  # exact: one-hot rows
-    inertia = np.sum(d2.min(axis=1), axis=1) + np.sum(z2)
-    return labels, inertia
+        final[run] = aug.reshape(-1, K, D + 1)
+        again += run.tolist()
+    if again:  # the assignment to the final centres (scikit-learn's last E-step)
+        d2 = (final[again].reshape(-1, D + 1) @ Zm).reshape(-1, K, N)
+        nearest = d2.min(axis=1)
+        oh = np.equal(d2, nearest[:, None, :]).astype(np.float64)
+        if oh.sum() != d2.shape[0] * N:  # a tie: argmin decides
+            oh = _one_hot(np.argmin(d2, axis=1), K)
+        onehot_out[again] = oh
+        inertia[again] = np.sum(nearest, axis=1)
+    inertia += np.sum(B[D + 1])
+    return onehot_out, inertia
 
 
-def _assign(
-    aug: FloatArray, Zm: FloatArray, Z1: FloatArray
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Nearest-centre assignment of every point, for S starts at once.
+def _one_hot(labels: NDArray[np.intp], K: int) -> FloatArray:
+    """Indicator rows of ``labels`` (S, N): shape (S, K, N)."""
+    onehot = np.zeros((labels.shape[0], K, labels.shape[1]))
+    np.put_along_axis(onehot, labels[:, None, :], 1.0, axis=1)
+    return onehot
 
-    ``aug`` (S, K, D + 1) holds the centres in its first D columns; its last column is
-    overwritten with ‖c‖². ``Zm`` is [−2 zᵀ; 1] (D + 1, N) and ``Z1`` is [z, 1] (N, D + 1).
-    Returns the squared distances less ‖z‖² (S, K, N), the one-hot nearest-centre matrix
-    (S, K, N) and its product with [z, 1] (S, K, D + 1): the centroid sums, then the counts.
+
+def _repair(d2: FloatArray, Z1: FloatArray, z2: FloatArray, aug: FloatArray) -> FloatArray:
+    """Centroid sums and counts (S K, D + 1) after a tie or an empty cluster (rare).
+
+    ``d2`` (S, K, N) are the squared distances less ‖z‖², ``aug`` the centres as [c, ‖c‖²].
+    Ties are broken by argmin; each empty cluster of each start takes the point its current
+    centre serves worst (scikit-learn's rule); a cluster still empty (fewer distinct points than
+    K) keeps its centre (sums c, count 1).
     """
-    S, K, D1 = aug.shape
-    c = aug[:, :, :-1]
-    aug[:, :, -1] = np.einsum("skd,skd->sk", c, c)
-    d2 = (aug.reshape(S * K, D1) @ Zm).reshape(S, K, -1)
-    onehot = np.equal(d2, d2.min(axis=1, keepdims=True)).astype(np.float64)
-    sums = (onehot.reshape(S * K, -1) @ Z1).reshape(S, K, D1)
-    if np.sum(sums[:, :, -1]) != S * d2.shape[2]:  # a point counted twice: a tie, break it
-        labels = np.argmin(d2, axis=1)
-        onehot = np.zeros_like(d2)
-        np.put_along_axis(onehot, labels[:, None, :], 1.0, axis=1)
-        sums = (onehot.reshape(S * K, -1) @ Z1).reshape(S, K, D1)
-    return d2, onehot, sums
+    S, K, N = d2.shape
+    onehot = _one_hot(np.argmin(d2, axis=1), K)
+    counts = onehot.sum(axis=2)
+    if counts.min() == 0.0:
+        onehot = _fill_empty(d2 + z2, onehot, counts)
+    G = onehot.reshape(S * K, N) @ Z1
+    empty = G[:, -1] == 0.0
+    if empty.any():
+        G[empty, :-1] = aug[empty, :-1]
+        G[empty, -1] = 1.0
+    return G
 
 
 def _fill_empty(dist2: FloatArray, onehot: FloatArray, counts: FloatArray) -> FloatArray:
     """Give each empty cluster of each start the point its current centre serves worst.
 
-    ``dist2`` (S, K, N) are the squared distances from every centre to every point.
+    ``dist2`` (S, K, N) are the squared distances from every centre to every point; ``onehot``
+    (S, K, N) is changed in place and returned.
     """
-    onehot = onehot.copy()
     for s in np.flatnonzero(np.any(counts == 0, axis=1)):
         served = np.sum(dist2[s] * onehot[s], axis=0)  # each point's distance to its centre
         for k in np.flatnonzero(counts[s] == 0):
@@ -502,24 +620,102 @@ def _fill_empty(dist2: FloatArray, onehot: FloatArray, counts: FloatArray) -> Fl
     return onehot
 
 
-def _initial_labels(
-    Z: FloatArray, K: int, rng: np.random.Generator, init: InitMethod, n_init: int, var_z: float
-) -> NDArray[np.intp]:
-    """Hard initial assignment (N,); ``var_z`` is the mean column variance of ``Z``."""
+def _initial_assignment(
+    Z: FloatArray,
+    K: int,
+    rng: np.random.Generator,
+    init: InitMethod,
+    n_init: int,
+    var_z: float,
+    B: FloatArray | None = None,
+) -> FloatArray:
+    """Hard initial assignment as one-hot rows (K, N); ``var_z`` is the mean column variance of Z.
+
+    ``B`` is :func:`_kmeans_data` of ``Z`` (built here when not given).
+    """
     if init == "kmeans":
-        centres = _kmeans_plus_plus(Z, K, n_init, rng)
-        labels, inertia = _lloyd(Z, centres, _LLOYD_TOL * var_z)
-        return labels[int(np.argmin(inertia))]
+        if B is None:
+            B = _kmeans_data(Z)
+        centres = _kmeans_plus_plus(Z, K, n_init, rng, B)
+        onehot, inertia = _lloyd(Z, centres, _LLOYD_TOL * var_z, B)
+        return onehot[int(np.argmin(inertia))]
     # "random": K distinct data points as centres, one nearest-centre assignment
     uniq = np.unique(Z, axis=0)
     if uniq.shape[0] < K:
         raise DataError(f"X has {uniq.shape[0]} distinct rows, fewer than n_components={K}")
     centres = uniq[rng.choice(uniq.shape[0], size=K, replace=False)]
     d2 = np.einsum("kd,kd->k", centres, centres)[:, None] - 2.0 * centres @ Z.T
-    return np.argmin(d2, axis=0)
+    return _one_hot(np.argmin(d2, axis=0)[None, :], K)[0]
+
+
+_SEEDED = threading.local()  # per thread: one PCG64 and the states of the seeds it has seen
+
+
+def _generator(seed: int | np.random.Generator) -> np.random.Generator:
+    """``np.random.default_rng(seed)``: the same stream, without re-seeding for a known seed.
+
+    Seeding a PCG64 hashes the seed (SeedSequence), ~7 µs, more than a small fit's Lloyd
+    iteration; restoring a state is ~1 µs. The generator shares its thread's bit generator,
+    so it is only for use inside one call (the next call in the same thread resets it).
+    """
+    if type(seed) is not int or seed < 0:
+        return np.random.default_rng(seed)
+    cache = getattr(_SEEDED, "cache", None)
+    if cache is None:
+        cache = _SEEDED.cache = (np.random.PCG64(0), {})
+    bit_gen, states = cache
+    state = states.get(seed)
+    if state is None:
+        if len(states) >= 64:
+            states.clear()
+        state = states[seed] = np.random.PCG64(seed).state
+    bit_gen.state = state
+    return np.random.Generator(bit_gen)
 
 
 # ---------------------------------------------------------------------- EM
+@functools.lru_cache(maxsize=32)
+def _monomial_tables(D: int) -> tuple[NDArray[np.intp], NDArray[np.intp], FloatArray]:
+    """Index tables of the D(D + 1)/2 monomials z_i z_j (i ≤ j), built once per D (read-only).
+
+    ``upper``: flat (row-major) positions of the upper triangle in a D × D matrix; ``sym``: for
+    each of the D² entries (i, j) the position of z_min(i,j) z_max(i,j) among the monomials;
+    ``quad``: −½ × (1 on the diagonal, 2 off it), since
+    zᵀPz = Σ_i P_ii z_i² + 2 Σ_{i<j} P_ij z_i z_j.
+    """
+    iu, ju = np.triu_indices(D)
+    n_q = iu.size
+    sym = np.empty((D, D), dtype=np.intp)
+    sym[iu, ju] = np.arange(n_q)
+    sym[ju, iu] = np.arange(n_q)
+    out = (iu * D + ju, sym.ravel(), np.where(iu == ju, -0.5, -1.0))
+    for t in out:
+        t.setflags(write=False)
+    return out
+
+
+@functools.lru_cache(maxsize=32)
+def _augmented_tables(D: int) -> tuple[NDArray[np.intp], FloatArray, FloatArray]:
+    """Tables of :meth:`_Features.prepare` for D dimensions, built once per D (read-only).
+
+    ``pos``: for each feature [z_i z_j (i ≤ j), z_i, 1] its position in the flattened
+    (D + 1) × (D + 1) matrix M⁻¹ (u = [1; z], so z_i z_j ↔ (i + 1, j + 1), z_j ↔ (0, j + 1),
+    1 ↔ (0, 0)); ``coef``: −½ for the squares and the constant, −1 for the cross terms (the
+    upper triangle stands for both); ``signs``: [1, −1 (D times), 1].
+    """
+    iu, ju = np.triu_indices(D)
+    n_q = iu.size
+    E = D + 1
+    pos = np.concatenate([(iu + 1) * E + ju + 1, np.arange(1, E), [0]])
+    coef = np.where(np.concatenate([iu == ju, np.zeros(D, dtype=bool), [True]]), -0.5, -1.0)
+    signs = np.concatenate([[1.0], -np.ones(D), [1.0]])
+    assert pos.shape == (n_q + E,)
+    out = (pos, coef, signs)
+    for t in out:
+        t.setflags(write=False)
+    return out
+
+
 class _Features:
     """Per-sample monomials [z_i z_j (i ≤ j), z_i, 1] of the (standardised) data, shape (N, F).
 
@@ -529,51 +725,129 @@ class _Features:
     the cancellation in the expanded forms costs at most ~1e-12 relative to the variances.
 
     Stored as ``Qt`` (F, N), rows contiguous, built one row block per i (D products); ``Q`` is
-    its transpose (a view: BLAS takes it as a transposed operand, no copy).
+    its transpose (a view: BLAS takes it as a transposed operand, no copy). One more row,
+    ‖z‖², follows in the same buffer, so that its last D + 2 rows are the k-means start's
+    [zᵀ; 1; ‖z‖²] (:func:`_kmeans_data`), ``kmeans``, at no cost.
     """
 
     def __init__(self, Z: FloatArray) -> None:
         N, D = Z.shape
         self.D = D
-        self.iu, self.ju = np.triu_indices(D)
-        n_q = self.iu.size
-        Zt = Z.T
-        self.Qt = np.empty((n_q + D + 1, N))
+        self.upper, self.sym, self.quad = _monomial_tables(D)
+        n_q = self.upper.size
+        self.n_q = n_q
+        buf = np.empty((n_q + D + 2, N))
+        z = buf[n_q : n_q + D]
+        z[...] = Z.T  # first, so that the products read contiguous rows (twice as fast)
         row = 0
         for i in range(D):
-            np.multiply(Zt[i:], Zt[i], out=self.Qt[row : row + D - i])
+            np.multiply(z[i:], z[i], out=buf[row : row + D - i])
             row += D - i
-        self.Qt[n_q:-1] = Zt
-        self.Qt[-1] = 1.0
+        buf[-2] = 1.0
+        np.einsum("dn,dn->n", z, z, out=buf[-1])  # as _kmeans_data computes it
+        self.Qt = buf[:-1]
         self.Q = self.Qt.T
-        # flat (row-major) positions of the upper triangle in a D × D matrix, and for each of
-        # the D² entries (i, j) the position of z_min(i,j) z_max(i,j) among the monomials
-        self.upper = self.iu * D + self.ju
-        sym = np.empty((D, D), dtype=np.intp)
-        sym[self.iu, self.ju] = np.arange(n_q)
-        sym[self.ju, self.iu] = np.arange(n_q)
-        self.sym = sym.ravel()
-        # −½ × (1 on the diagonal, 2 off it): zᵀPz = Σ_i P_ii z_i² + 2 Σ_{i<j} P_ij z_i z_j
-        self.quad = np.where(self.iu == self.ju, -0.5, -1.0)
+        self.kmeans = buf[n_q:]
         self.const = -0.5 * D * _LOG_2PI
 
-    def log_weighted(self, priors: FloatArray, means: FloatArray, L: FloatArray) -> FloatArray:
-        """log π_k + log N(z_n; μ_k, L_k L_kᵀ), shape (K, N) (N contiguous: fast reductions)."""
-        K, D = means.shape
-        n_q = self.iu.size
-        Linv = np.linalg.inv(L)
-        P = np.swapaxes(Linv, 1, 2) @ Linv  # Σ⁻¹, (K, D, D)
-        Pmu = (P @ means[:, :, None])[:, :, 0]
-        # −½ log|Σ| = −Σ_i log L_ii
-        half_log_det = np.log(L.reshape(K, D * D)[:, :: D + 1]).sum(axis=1)
-        W = np.empty((K, n_q + D + 1))
-        np.multiply(P.reshape(K, D * D)[:, self.upper], self.quad, out=W[:, :n_q])
-        W[:, n_q:-1] = Pmu
-        # priors > 0 here: the M-step gives every component at least _EMPTY points' weight
-        W[:, -1] = (
-            np.log(priors) + self.const - half_log_det - 0.5 * np.einsum("ki,ki->k", means, Pmu)
-        )
-        return W @ self.Qt
+    def prepare(self, K: int, reg_z: FloatArray) -> None:
+        """Tables and work buffers for EM with K components, ``reg_z`` added to each variance.
+
+        The E-step's coefficients come from the augmented second moments (Bishop, "Pattern
+        Recognition and Machine Learning", 2006, the partitioned inverse of section 2.3.1)
+
+            M_k = E_k[u uᵀ] = [[1, μ_kᵀ], [μ_k, Σ_k + μ_k μ_kᵀ]],   u = [1; z],
+
+        whose Cholesky factor is L_M = [[1, 0], [μ, L]] (L the factor of Σ, the Schur complement
+        of the 1) and whose inverse M⁻¹ = L_M⁻ᵀ L_M⁻¹ = [[1 + μᵀPμ, −μᵀP], [−Pμ, P]] (P = Σ⁻¹)
+        holds every coefficient of the quadratic form, since
+
+            uᵀ M⁻¹ u = (z − μ)ᵀ P (z − μ) + 1,
+
+        and log|M| = log|Σ|. So one iteration is about thirty whole-array calls whatever K and D
+        are, with no per-component work: the moments' product and gather, one Cholesky
+        factorisation, one inverse and one product of the (K, D + 1, D + 1) stack of L_M, one
+        gather of the coefficients, one product with the features for all log-densities, and
+        the log-sum-exp. Σ is formed explicitly (E[zzᵀ] − μμᵀ) and factorised, rather than M:
+        LAPACK's Schur complement inside a factorisation of M rounds differently from the
+        covariance the model reports, which costs ~1e-10 nats in the log-likelihood of a
+        nearly singular component (and EM's monotone likelihood with it).
+        """
+        D = self.D
+        E = D + 1
+        N = self.Qt.shape[1]
+        F = self.n_q + E
+        self.pos, self.coef, self.signs = _augmented_tables(D)
+        self.reg_z = reg_z
+        self.reg_mat = np.diag(reg_z)
+        self.N = N
+        self.mom = np.empty((K, F))
+        self.momn = np.empty((K, F))
+        self.outer = np.empty((K, D, D))
+        self.W = np.empty((K, F))
+        self.Minv = np.empty((K, E, E))
+        self.L_aug = np.zeros((K, E, E))
+        self.L_aug[:, 0, 0] = 1.0
+        self.L_diag = self.L_aug.reshape(K, E * E)[:, :: E + 1]  # [1, diag L]
+        # [log N_k, log L_ii (i = 1..D), ½ − ½D log 2π − log N] · [1, −1, …, −1, 1] is the
+        # constant of log π_k N(z; μ_k, Σ_k) beyond −½((z − μ)ᵀP(z − μ)); ½ undoes uᵀM⁻¹u's 1
+        self.logd = np.empty((K, E + 1))
+        self.logd[:, E] = 0.5 + self.const - math.log(N)
+        self.a = np.empty((K, N))
+        # the points' largest log-density m_n and log Σ_k exp(a_kn − m_n), as the rows of one
+        # array: the log-likelihood, their total sum, is then one reduction
+        self.m_lt = np.empty((2, N))
+        self.m, self.log_total = self.m_lt
+        self.total = np.empty(N)
+
+    def moments(
+        self, resp: FloatArray, point_ll: Callable[[], FloatArray] | None
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """M-step into :meth:`prepare`'s buffers: ``(N_k (K,), μ (K, D), Σ (K, D, D))``.
+
+        Σ_k = E_k[zzᵀ] − μ_kμ_kᵀ + diag(reg_z). An empty component (total responsibility below
+        ``_EMPTY`` points) takes :meth:`m_step`'s restart (``point_ll`` gives the points'
+        log-likelihoods); N_k are then rescaled to sum to N, so that N_k / N are the priors.
+        The arrays are overwritten by the next call.
+        """
+        K = resp.shape[0]
+        D = self.D
+        mom = np.matmul(resp, self.Q, out=self.mom)  # (K, F): Σ γ z_i z_j, Σ γ z_i, Σ γ
+        Nk = mom[:, -1]
+        if np.minimum.reduce(Nk) < _EMPTY:
+            assert point_ll is not None  # the first M-step is a hard assignment of all K
+            priors, means, covs = self.m_step(resp, self.reg_z, point_ll())
+            return priors * self.N, means, covs
+        momn = np.divide(mom, Nk[:, None], out=self.momn)
+        means = momn[:, self.n_q : -1]
+        covs = np.take(momn, self.sym, axis=1, mode="clip").reshape(K, D, D)  # E[z zᵀ]
+        covs -= np.multiply(means[:, :, None], means[:, None, :], out=self.outer)
+        covs += self.reg_mat
+        return Nk, means, covs
+
+    def e_step(
+        self, Nk: FloatArray, means: FloatArray, covs: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """log π_k + log N(z_n; μ_k, Σ_k), shape (K, N), and the Σ used (:func:`_cholesky`).
+
+        ``Nk`` are the components' weights in points (π_k = N_k / N). The result is a buffer
+        overwritten by the next call.
+        """
+        K = means.shape[0]
+        E = self.D + 1
+        L, covs = _cholesky(covs)
+        L_aug = self.L_aug
+        L_aug[:, 1:, 0] = means
+        L_aug[:, 1:, 1:] = L
+        Linv = np.linalg.inv(L_aug)  # lower triangular
+        Minv = np.matmul(Linv.transpose(0, 2, 1), Linv, out=self.Minv)
+        W = np.take(Minv.reshape(K, E * E), self.pos, axis=1, out=self.W, mode="clip")
+        W *= self.coef
+        logd = self.logd
+        np.log(self.L_diag, out=logd[:, :E])
+        np.log(Nk, out=logd[:, 0])
+        W[:, -1] += logd @ self.signs
+        return np.matmul(W, self.Qt, out=self.a), covs
 
     def m_step(
         self, resp: FloatArray, reg_z: FloatArray, point_ll: FloatArray | None
@@ -585,17 +859,17 @@ class _Features:
         covariance of the others and the weight of one point.
         """
         D = self.D
-        n_q = self.iu.size
+        n_q = self.n_q
         mom = resp @ self.Q  # (K, F): Σ γ z_i z_j, Σ γ z_i, Σ γ
         K = mom.shape[0]
         Nk = mom[:, -1].copy()
-        Nk_safe = np.maximum(Nk, _EMPTY)
-        mom /= Nk_safe[:, None]
+        empty = Nk.min() < _EMPTY
+        mom /= (np.maximum(Nk, _EMPTY) if empty else Nk)[:, None]
         means = mom[:, n_q:-1]
         covs = mom[:, self.sym].reshape(K, D, D)  # E[z zᵀ] per component
         covs -= means[:, :, None] * means[:, None, :]
         covs.reshape(K, D * D)[:, :: D + 1] += reg_z
-        if Nk.min() < _EMPTY:
+        if empty:
             dead = np.flatnonzero(Nk < _EMPTY)
             alive = np.setdiff1d(np.arange(K), dead)
             N = self.Qt.shape[1]
@@ -680,7 +954,7 @@ def fit_gmm(
     a component sitting on one repeated point keeps variance ``reg`` (or the floor).
     """
     X = as_matrix(X)
-    N = X.shape[0]
+    N, D = X.shape
     if isinstance(n_components, bool) or not isinstance(n_components, int | np.integer):
         raise ConfigError(f"n_components must be an integer, got {n_components!r}")
     K = int(n_components)
@@ -699,22 +973,32 @@ def fit_gmm(
     if K > N:
         raise DataError(f"X has {N} rows, fewer than n_components={K}")
 
-    centre = X.mean(axis=0)
-    Xc = X - centre
-    raw_sd = np.sqrt(np.einsum("nd,nd->d", Xc, Xc) / N)
+    # columns as contiguous rows (D, N): the reductions over the samples are then pairwise sums
+    # along memory (an axis-0 reduction of a narrow (N, D) array runs D elements at a time)
+    Zt = X.T.copy()
+    centre = np.add.reduce(Zt, axis=1) / N  # X.mean(axis=0), without its Python layers
+    Zt -= centre[:, None]
+    raw_sd = np.sqrt(np.einsum("dn,dn->d", Zt, Zt) / N)
     # a column is constant when its spread is at rounding level (the std of n equal floats
     # is not always exactly 0); it is left unscaled, so its variance floor is absolute
     sd = np.where(raw_sd > 1e-12 * np.abs(centre) + 1e-300, raw_sd, 1.0)
-    Z = Xc / sd
+    Zt /= sd[:, None]
+    Z = Zt.T  # (N, D), a view
     reg_z = np.maximum(reg / sd**2, _VAR_FLOOR)
     log_sd = float(np.sum(np.log(sd)))
-    rng = np.random.default_rng(seed)
+    rng = _generator(seed)
 
     feats = _Features(Z)
-    labels = _initial_labels(Z, K, rng, init, n_init, float(np.mean((raw_sd / sd) ** 2)))
-    resp = np.zeros((K, N))
-    resp[labels, np.arange(N)] = 1.0
-    priors, means, covs = feats.m_step(resp, reg_z, None)
+    ratio = raw_sd / sd  # 1, but for the constant columns
+    var_z = float(ratio @ ratio) / D  # the mean column variance of Z
+    resp = _initial_assignment(Z, K, rng, init, n_init, var_z, feats.kmeans)
+    feats.prepare(K, reg_z)
+    a, m, total, log_total, m_lt = feats.a, feats.m, feats.total, feats.log_total, feats.m_lt
+
+    def point_ll() -> FloatArray:  # log p(z_n) at the last E-step (for an empty component)
+        return log_total + m
+
+    Nk, means, covs = feats.moments(resp, None)  # the hard assignment's moments
 
     history: list[float] = []
     converged = False
@@ -722,35 +1006,34 @@ def fit_gmm(
     while True:
         if cancel is not None and cancel():
             raise RunCancelled(f"learning cancelled after {n_iter} EM iterations (K = {K})")
-        L, covs = _cholesky(covs)
-        a = feats.log_weighted(priors, means, L)
+        _, covs = feats.e_step(Nk, means, covs)
         # max-subtracted log-sum-exp in place, exp(a − m) becoming the responsibilities
-        m = a.max(axis=0)
+        np.maximum.reduce(a, axis=0, out=m)
         a -= m
         # floor the exponent: exp of a value below ≈ −708 gives a subnormal or 0 and takes
         # numpy's slow path (10–20× slower); e^−600 ≈ 1e-261 next to the point's largest term,
         # 1, changes no sum in float64, and stays normal in the M-step's products
         np.maximum(a, _EXP_FLOOR, out=a)
         np.exp(a, out=a)
-        total = a.sum(axis=0)
-        lse = np.log(total)
-        lse += m
-        history.append(float(lse.sum()) / N - log_sd)
+        np.add.reduce(a, axis=0, out=total)
+        np.log(total, out=log_total)
+        history.append(float(np.add.reduce(m_lt, axis=None)) / N - log_sd)  # Σ_n (m_n + lse_n)
         if len(history) >= 2 and abs(history[-1] - history[-2]) < tol:
             converged = True
             break
         if n_iter >= max_iter:
             break
         a /= total
-        priors, means, covs = feats.m_step(a, reg_z, lse)
+        Nk, means, covs = feats.moments(a, point_ll)
         n_iter += 1
 
+    priors = Nk / N
     order = np.argsort(means[:, 0] * sd[0] + centre[0], kind="stable")
-    return GaussianMixture(
-        priors=priors[order],
-        means=means[order] * sd + centre,
-        covariances=covs[order] * np.outer(sd, sd),
-        n_iter=n_iter,
-        converged=converged,
-        log_likelihood_history=history,
+    return GaussianMixture._from_fit(
+        priors[order],
+        means[order] * sd + centre,
+        covs[order] * (sd[:, None] * sd),
+        n_iter,
+        converged,
+        history,
     )

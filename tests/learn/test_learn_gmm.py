@@ -205,16 +205,18 @@ def test_kmeans_init_is_lloyd_converged_and_best_of_its_starts() -> None:
     Z = np.concatenate([rng.normal(c, 0.6, size=(150, 3)) for c in rng.normal(0, 3, (7, 3))])
     centres = _kmeans_plus_plus(Z, 7, 5, np.random.default_rng(0))
     assert centres.shape == (5, 7, 3)
-    labels, inertia = _lloyd(Z, centres, 0.0)  # exact rule: stop only at a fixed point
+    onehot, inertia = _lloyd(Z, centres, 0.0)  # exact rule: stop only at a fixed point
+    assert onehot.shape == (5, 7, Z.shape[0]) and np.all(onehot.sum(axis=1) == 1.0)
+    labels = onehot.argmax(axis=1)
     for s in range(5):
         c = np.stack([Z[labels[s] == k].mean(axis=0) for k in range(7)])
         d2 = ((Z[:, None, :] - c[None]) ** 2).sum(axis=2)
         np.testing.assert_array_equal(np.argmin(d2, axis=1), labels[s])  # a fixed point
         assert inertia[s] == pytest.approx(d2[np.arange(Z.shape[0]), labels[s]].sum())
     # the initial assignment is the start of lowest inertia
-    from studio.learn.gmm import _initial_labels
+    from studio.learn.gmm import _initial_assignment
 
-    chosen = _initial_labels(Z, 7, np.random.default_rng(0), "kmeans", 5, 1.0)
+    chosen = _initial_assignment(Z, 7, np.random.default_rng(0), "kmeans", 5, 1.0)
     best = _lloyd(Z, _kmeans_plus_plus(Z, 7, 5, np.random.default_rng(0)), 1e-4)
     np.testing.assert_array_equal(chosen, best[0][np.argmin(best[1])])
     assert np.ptp(best[1]) > 0  # the starts differ, so choosing matters
@@ -233,11 +235,103 @@ def test_each_lloyd_start_runs_as_if_alone() -> None:
     rng = np.random.default_rng(3)
     Z = np.concatenate([rng.normal(c, 0.8, size=(120, 2)) for c in rng.normal(0, 2, (6, 2))])
     centres = _kmeans_plus_plus(Z, 6, 4, np.random.default_rng(3))
-    labels, inertia = _lloyd(Z, centres, 1e-4)
+    onehot, inertia = _lloyd(Z, centres, 1e-4)
     for s in range(4):
-        alone_labels, alone_inertia = _lloyd(Z, centres[s : s + 1], 1e-4)
-        np.testing.assert_array_equal(alone_labels[0], labels[s])
+        alone, alone_inertia = _lloyd(Z, centres[s : s + 1], 1e-4)
+        np.testing.assert_array_equal(alone[0], onehot[s])
         assert alone_inertia[0] == pytest.approx(inertia[s], rel=1e-12)
+
+
+def _lloyd_one_start(Z: np.ndarray, c: np.ndarray, thresh: float) -> tuple[np.ndarray, float]:
+    """Plain Lloyd, one start, one step at a time (the rules of scikit-learn's): the reference."""
+    N, K = Z.shape[0], c.shape[0]
+    z2 = np.einsum("nd,nd->n", Z, Z)
+    for _ in range(100):
+        d2 = np.einsum("kd,kd->k", c, c)[None, :] - 2.0 * Z @ c.T
+        labels = d2.argmin(axis=1)
+        counts = np.bincount(labels, minlength=K)
+        served = d2[np.arange(N), labels] + z2  # each point's squared distance to its centre
+        for k in np.flatnonzero(counts == 0):  # an empty cluster takes the worst-served point
+            far = int(np.argmax(served))
+            labels[far], served[far] = k, -np.inf
+        new = np.array(
+            [Z[labels == k].mean(axis=0) if np.any(labels == k) else c[k] for k in range(K)]
+        )
+        shift, c = float(np.sum((new - c) ** 2)), new
+        if shift <= thresh:
+            break
+    d2 = np.einsum("kd,kd->k", c, c)[None, :] - 2.0 * Z @ c.T
+    labels = d2.argmin(axis=1)
+    return labels, float(np.sum(d2[np.arange(N), labels] + z2))
+
+
+@pytest.mark.parametrize("thresh", [0.0, 1e-4, 1e-2, -1.0])  # -1: the 100-iteration cap
+def test_batched_lloyd_is_plain_lloyd(thresh: float) -> None:
+    """The batched Lloyd (starts leaving the batch, the last pass skipped at a fixed point) gives
+    each start plain Lloyd's labels and inertia, ties and empty clusters included."""
+    from studio.learn.gmm import _kmeans_plus_plus, _lloyd
+
+    rng = np.random.default_rng(11)
+    Z = np.concatenate([rng.normal(c, 0.7, size=(90, 3)) for c in rng.normal(0, 2.5, (5, 3))])
+    centres = _kmeans_plus_plus(Z, 5, 4, np.random.default_rng(2))
+    # a start with two equal centres: every point nearest to them is a tie, and one of them
+    # ends empty (argmin gives ties to the first), so it takes the worst-served point
+    tied = np.stack([Z[0], Z[0], Z[40], Z[200], Z[300]])[None]
+    # a start whose centres sit together on one side: clusters empty at the first assignment
+    crowded = (Z[:1] + 1e-3 * np.arange(5)[:, None])[None]
+    starts = np.concatenate([centres, tied, crowded])
+    onehot, inertia = _lloyd(Z, starts, thresh)
+    for s in range(starts.shape[0]):
+        labels, ref_inertia = _lloyd_one_start(Z, starts[s], thresh)
+        np.testing.assert_array_equal(onehot[s].argmax(axis=0), labels)
+        assert onehot[s].sum(axis=0).tolist() == [1.0] * Z.shape[0]  # one-hot, ties broken
+        assert inertia[s] == pytest.approx(ref_inertia, rel=1e-10)
+
+
+def test_kmeans_plus_plus_is_the_greedy_rule_per_start() -> None:
+    """The side-by-side draw (one cumulative sum over all starts) picks, for each start, the
+    centres the greedy k-means++ rule picks from the same random numbers."""
+    from studio.learn.gmm import _kmeans_plus_plus
+
+    rng = np.random.default_rng(5)
+    Z = np.concatenate([rng.normal(c, 0.5, size=(70, 2)) for c in rng.normal(0, 3, (6, 2))])
+    N, K, S = Z.shape[0], 6, 3
+    T = 2 + int(np.log(K))
+    got = _kmeans_plus_plus(Z, K, S, np.random.default_rng(9))
+    draws = np.random.default_rng(9)
+    first = draws.integers(N, size=S)
+    u = draws.random((K - 1, S, T))
+    for s in range(S):
+        idx = [int(first[s])]
+        d2 = np.sum((Z - Z[idx[0]]) ** 2, axis=1)
+        for k in range(1, K):
+            cum = np.cumsum(d2)
+            cand = np.minimum(np.searchsorted(cum, u[k - 1, s] * cum[-1], side="right"), N - 1)
+            cand_d2 = np.minimum(np.sum((Z[cand][:, None, :] - Z[None]) ** 2, axis=2), d2)
+            best = int(np.argmin(cand_d2.sum(axis=1)))
+            idx.append(int(cand[best]))
+            d2 = cand_d2[best]
+        np.testing.assert_array_equal(got[s], Z[idx])
+
+
+def test_the_fitted_model_is_the_model_its_arrays_make() -> None:
+    """fit_gmm builds its result without the constructor's checks; the arrays it derives (scale,
+    Cholesky factors, priors) are the constructor's own, bit for bit, and read-only."""
+    rng = np.random.default_rng(2)
+    X = np.concatenate([rng.normal(c, [0.3, 40.0, 1e-3], size=(80, 3)) for c in (0.0, 2.0, 5.0)])
+    for k in (1, 3, 5):
+        m = fit_gmm(X, k, seed=k)
+        rebuilt = GaussianMixture(
+            **m.as_arrays(),
+            n_iter=m.n_iter,
+            converged=m.converged,
+            log_likelihood_history=m.log_likelihood_history,
+        )
+        for name in ("_priors", "_means", "_covs", "_scale", "_L", "_history"):
+            np.testing.assert_array_equal(getattr(m, name), getattr(rebuilt, name))
+            assert not getattr(m, name).flags.writeable
+        np.testing.assert_array_equal(m.covariances, np.swapaxes(m.covariances, 1, 2))
+        np.testing.assert_array_equal(m.score_samples(X), rebuilt.score_samples(X))
 
 
 def test_floored_e_step_is_plain_em_on_far_apart_clusters() -> None:
@@ -265,3 +359,66 @@ def test_floored_e_step_is_plain_em_on_far_apart_clusters() -> None:
     np.testing.assert_allclose(m1.priors, Nk[order] / Nk.sum(), rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(m1.means, means[order], rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(m1.covariances, covs[order], rtol=1e-7, atol=1e-12)
+
+
+def test_augmented_e_step_is_the_direct_log_density() -> None:
+    """The E-step from the augmented moments' inverse equals log π_k N(z; μ_k, Σ_k) evaluated
+    directly (differences z − μ, one triangular solve), on well and badly conditioned
+    components alike, and the M-step's moments are the weighted means and covariances."""
+    from studio.learn.gmm import _Features
+
+    rng = np.random.default_rng(4)
+    Z = rng.standard_normal((300, 3))
+    Z[:100, 2] = 0.5 * Z[:100, 0] + 1e-4 * Z[:100, 2]  # a nearly flat group
+    Z -= Z.mean(axis=0)
+    Z /= Z.std(axis=0)
+    resp = rng.random((4, 300))
+    resp[0, 100:] = 1e-9  # component 0 has the flat group alone: a near-singular covariance
+    resp[1:, :100] = 1e-9
+    resp /= resp.sum(axis=0)
+    reg = np.full(3, 1e-6)
+    f = _Features(Z)
+    f.prepare(4, reg)
+    Nk, means, covs = f.moments(resp, None)
+    np.testing.assert_allclose(Nk, resp.sum(axis=1), rtol=1e-13)
+    np.testing.assert_allclose(means, resp @ Z / Nk[:, None], rtol=1e-12, atol=1e-14)
+    d = Z[None] - means[:, None]
+    direct = np.einsum("kn,kni,knj->kij", resp, d, d) / Nk[:, None, None] + np.diag(reg)
+    np.testing.assert_allclose(covs, direct, rtol=1e-9, atol=1e-13)
+    assert np.linalg.cond(covs[0]) > 1e6
+    a, used = f.e_step(Nk, means, covs)
+    assert used is covs  # no jitter needed
+    model = GaussianMixture(priors=Nk / 300, means=means, covariances=covs)
+    direct = model._weighted_log_densities(Z).T
+    # the expanded quadratic form rounds at ~eps × cond(Σ) relative to the term itself (a far
+    # point's −5e6 nats under the flat component), the same as the features' form always did
+    err = np.abs(a - direct) / np.maximum(1.0, np.abs(direct))
+    assert err[0].max() < 1e-9 and err[1:].max() < 1e-13
+
+
+def test_an_empty_component_in_the_loop_is_restarted_with_weights_summing_to_n() -> None:
+    from studio.learn.gmm import _Features
+
+    rng = np.random.default_rng(0)
+    Z = rng.standard_normal((50, 2))
+    f = _Features(Z)
+    f.prepare(3, np.full(2, 1e-6))
+    resp = np.zeros((3, 50))
+    resp[0, :25] = 1.0
+    resp[1, 25:] = 1.0  # component 2 owns nothing
+    ll = rng.standard_normal(50)
+    Nk, means, covs = f.moments(resp, lambda: ll)
+    np.testing.assert_allclose(means[2], Z[np.argmin(ll)])
+    assert Nk.sum() == pytest.approx(50.0) and Nk[2] > 0
+    a, _ = f.e_step(Nk, means, covs)
+    assert np.all(np.isfinite(a))
+
+
+def test_an_integer_seed_is_the_default_rng_stream() -> None:
+    """Seeding restores a cached generator state: the fit is the one from default_rng(seed)."""
+    X, _, _ = _two_blobs(200, seed=3)
+    for seed in (0, 7, 7, 2**40):
+        a = fit_gmm(X, 3, seed=seed)
+        b = fit_gmm(X, 3, seed=np.random.default_rng(seed))
+        np.testing.assert_array_equal(a.means, b.means)
+        np.testing.assert_array_equal(a.log_likelihood_history, b.log_likelihood_history)

@@ -138,7 +138,7 @@ PROGRESS_SERIES: tuple[str, ...] = RUN_SERIES
 #: Seconds a change must rest after its preview (skill.n_components "auto",
 #: :meth:`Session.preview_learn`) before the automatic choice of K starts: a newer change in
 #: that time supersedes it at no cost.
-PREVIEW_REST_S = 0.15
+PREVIEW_REST_S = 0.3
 
 JOB_STATUSES: tuple[str, ...] = ("queued", "running", "done", "failed", "cancelled", "superseded")
 JobStatus = Literal["queued", "running", "done", "failed", "cancelled", "superseded"]

@@ -5,20 +5,29 @@ browser.
 app's WebSocket proxy, as ``studio serve`` composes them) and headless Chromium (Debian's
 ``/usr/bin/chromium``, software WebGL, 1280×800) drives it with real input events:
 
-* ``GMM components``: arrow keys on the slider, K stepping over 3..6 and back, so every step
-  refits the mixture;
-* ``Stiffness``: arrow keys on the slider, +1 per step from 100 (every step refits);
-* the goal: a mouse drag of the goal handle's x arrow, a few pixels per step.
+* ``Stiffness`` dragged with the mouse on the example as it opens (``skill.n_components``
+  "auto"): the thumb pressed and moved one slider step to the right per input from 100 (the
+  step's width calibrated from one arrow key; at least 3 px); the new path of each step is the
+  preview at the K the rule chose last (``Session.preview_learn``);
+* ``GMM components`` dragged the same way, K (now set by hand) stepping over 3..6 and back, so
+  every step refits the mixture;
+* ``GMM components`` again with the arrow keys on the focused thumb;
+* the goal: a mouse drag of the goal handle's x arrow, a few pixels per step;
+* ``GMM components`` dragged with ``Shadows`` ticked (the studio's default is off);
+* ``GMM components`` dragged with the canvas's pixel ratio held at 1 (viser lowers it to 0.75
+  when frames come slowly; each row's note says the ratio it ended at).
 
 One step at a time (closed loop): the next input waits for the previous update. The browser
 time is from the input event's own time stamp (``event.timeStamp``: ``keydown`` or
 ``pointermove``, taken in the page) to the start of the first animation frame that finds the
-learned path's scene node (``/plan/path``) changed in the client's scene store, i.e. the frame
-that draws it (checked every frame with ``requestAnimationFrame``). The
+learned path's scene node (``/plan/path``) changed in the client's scene store, checked every
+frame with ``requestAnimationFrame``. That callback runs before the render loop's within a
+frame, so the frame that finds the change is the one after the frame that applied and drew it:
+the time includes drawing the new path. The
 server-side share is, for the same step, from the viser callback that received the change to the
 scene update handed to viser and flushed (``studio.ui.app.Latency``): what the hub, the session's
 worker (the refit) and the studio's threads add; the rest is the browser (event handling,
-sending, decoding, React) and the WebSocket path through the API process's proxy.
+sending, decoding, React, drawing) and the WebSocket path through the API process's proxy.
 
 Rows: ``ours_s`` is the browser p95, ``peer_s`` the server-side p95 (so "peer/ours" is the
 server's share of the p95); medians in the note. Target p95 ≤ 150 ms.
@@ -137,7 +146,64 @@ def _key_steps(
     return samples
 
 
-def _row(what: str, samples: list[tuple[float, float]], note: str) -> BenchRow:
+def _drag_steps(
+    page: Any, studio: Any, label: str, name: str, moves: list[int]
+) -> list[tuple[float, float]]:
+    """One :func:`_step` per mouse move while dragging the thumb of slider ``label``.
+
+    Each move is one slider step along the track (``+1`` right, ``-1`` left), calibrated from
+    the thumb's travel for one arrow key, so every move changes the value once. The pointer is
+    pressed on the thumb's centre and released at the end.
+    """
+    from studio.ui import browser as b
+
+    thumb = b.slider_thumb(page, label)
+
+    def centre() -> np.ndarray:
+        box = thumb.bounding_box()
+        return np.array([box["x"] + box["width"] / 2, box["y"] + box["height"] / 2])
+
+    # Calibrate: the thumb's travel for one step (the step's own update is waited for).
+    thumb.focus()
+    x0 = centre()
+    _step(page, studio, name, lambda: thumb.press("ArrowRight"), ("keydown",))
+    px = float(centre()[0] - x0[0])
+    _step(page, studio, name, lambda: thumb.press("ArrowLeft"), ("keydown",))
+    if not px > 0.0:
+        return []
+    px = max(px, 3.0)  # a fine slider (many steps per pixel): a few pixels, a few steps
+    pos = centre()
+    page.mouse.move(float(pos[0]), float(pos[1]))
+    page.mouse.down()
+    samples = []
+    try:
+        for sign in moves:
+            pos = pos + np.array([sign * px, 0.0])
+            r = _step(
+                page,
+                studio,
+                name,
+                lambda p=pos: page.mouse.move(float(p[0]), float(p[1])),
+                ("pointermove",),
+            )
+            if r is not None:
+                samples.append(r)
+    finally:
+        page.mouse.up()
+    return samples
+
+
+#: The canvas's pixel ratio: viser lowers it (to 0.75 at least) when frames come slowly.
+_PIXEL_RATIO = """() => {
+  const c = window.__viserMutable.canvas;
+  return c.width / Math.max(c.clientWidth, 1) / window.devicePixelRatio;
+}"""
+
+
+def _row(page: Any, what: str, samples: list[tuple[float, float]], note: str) -> BenchRow:
+    """A row of browser latencies; the note says the canvas's pixel ratio at the row's end."""
+    with contextlib.suppress(Exception):
+        note = f"{note}; canvas pixel ratio {page.evaluate(_PIXEL_RATIO):.3g} at the end"
     br = np.array([s[0] for s in samples])
     sv = np.array([s[1] for s in samples if math.isfinite(s[1])])
     p95 = float(np.percentile(br, 95)) if len(br) else math.nan
@@ -166,13 +232,13 @@ def run(*, quick: bool = False) -> list[BenchRow]:
     steps = 12 if quick else 40
     # K up three steps, down three, ...
     k_keys = ["ArrowRight" if (i // 3) % 2 == 0 else "ArrowLeft" for i in range(steps)]
+    k_moves = [1 if key == "ArrowRight" else -1 for key in k_keys]
     rows: list[BenchRow] = []
     with tempfile.TemporaryDirectory(prefix="studio-bench-ui-") as store:
         hub = Hub(store)
         svc = None
         try:
-            sid = open_session(hub, "c_shape")
-            hub.patch_params(sid, {"skill.n_components": 3}).result()
+            sid = open_session(hub, "c_shape")  # as it opens: skill.n_components "auto"
             hub.learn(sid).result()
             svc = StudioService(hub, sid, port=0, api_port=0).start()
             studio = svc.studio
@@ -181,18 +247,36 @@ def run(*, quick: bool = False) -> list[BenchRow]:
                 b.open_studio(page, svc.url)
                 page.evaluate(_INSTRUMENT)
                 b.tab(page, "Learn")
+                time.sleep(0.5)
+
+                # Stiffness dragged on the example as it opens (K "auto"): each step's new path
+                # is the preview at the K chosen last; the rule's own answer follows (and is
+                # cancelled by the next step while the drag goes on).
+                samples = _drag_steps(page, studio, "Stiffness", "skill.stiffness", [1] * steps)
+                rows.append(
+                    _row(
+                        page,
+                        "Stiffness, dragged, K auto",
+                        samples,
+                        "one slider step a move from 100, K auto as the example opens (the "
+                        "preview at the K chosen last)",
+                    )
+                )
+
+                # From here K is set by hand, stepping over 3..6.
+                hub.patch_params(sid, {"skill.n_components": 3}).result()
                 b.wait_for(lambda: b.slider_value(page, "GMM components") == 3)
                 time.sleep(0.5)
 
-                # GMM components: 3 → 6 → 3 → ..., one key per step.
-                samples = _key_steps(page, studio, "GMM components", "skill.n_components", k_keys)
-                rows.append(_row("GMM components", samples, "K stepping over 3..6"))
+                # GMM components dragged with the mouse: 3 → 6 → 3 → ..., one step per move.
+                samples = _drag_steps(page, studio, "GMM components", "skill.n_components", k_moves)
+                rows.append(_row(page, "GMM components, dragged", samples, "K stepping over 3..6"))
 
-                # Stiffness: +1 per step from 100.
-                samples = _key_steps(
-                    page, studio, "Stiffness", "skill.stiffness", ["ArrowRight"] * steps
+                # GMM components with the arrow keys on the focused thumb.
+                samples = _key_steps(page, studio, "GMM components", "skill.n_components", k_keys)
+                rows.append(
+                    _row(page, "GMM components, arrow keys", samples, "K stepping over 3..6")
                 )
-                rows.append(_row("Stiffness", samples, "Gᵖ +1 per step from 100"))
 
                 # The goal: drag its x arrow a few pixels per step.
                 samples = []
@@ -216,20 +300,41 @@ def run(*, quick: bool = False) -> list[BenchRow]:
                     if r is not None:
                         samples.append(r)
                 page.mouse.up()
-                rows.append(_row("goal drag", samples, "5 px a step along the handle's x arrow"))
+                rows.append(
+                    _row(page, "goal drag", samples, "5 px a step along the handle's x arrow")
+                )
 
-                # The same K steps with the scene's shadows off: how much of the browser's
-                # share is software rendering (the scene casts shadows; SwiftShader draws the
-                # shadow map on the CPU).
-                svc.viser.scene.configure_default_lights(enabled=True, cast_shadow=False)
+                # The same K drags with `Shadows` ticked (off by default): how much of the
+                # browser's share is software rendering (SwiftShader draws the key light's
+                # three shadow cascades on the CPU every frame).
+                studio.scene.set_shadows(True)
                 time.sleep(1.0)
                 b.tab(page, "Learn")
-                samples = _key_steps(page, studio, "GMM components", "skill.n_components", k_keys)
+                samples = _drag_steps(page, studio, "GMM components", "skill.n_components", k_moves)
                 rows.append(
                     _row(
-                        "GMM components, scene shadows off",
+                        page,
+                        "GMM components, dragged, Shadows ticked",
                         samples,
-                        "as the first row, default lights without shadows",
+                        "as the row `GMM components, dragged`, the key light casting shadows",
+                    )
+                )
+                studio.scene.set_shadows(False)
+
+                # The same K drags at full resolution: viser lowers the canvas's pixel ratio
+                # (to 0.75 at least) when frames come slowly, which the rows above may have
+                # had; its `fixedDpr` setting holds it at 1.
+                b.open_studio(page, svc.url.rstrip("/") + "/?fixedDpr=1")
+                page.evaluate(_INSTRUMENT)
+                b.tab(page, "Learn")
+                time.sleep(0.5)
+                samples = _drag_steps(page, studio, "GMM components", "skill.n_components", k_moves)
+                rows.append(
+                    _row(
+                        page,
+                        "GMM components, dragged, pixel ratio held at 1",
+                        samples,
+                        "as the row `GMM components, dragged`, the page opened with ?fixedDpr=1",
                     )
                 )
         finally:

@@ -19,7 +19,7 @@ from websockets.sync.client import connect
 
 from studio.errors import ConfigError, InputFileError
 from studio.hub import Hub
-from studio.serve import StudioService, open_session
+from studio.serve import CLIENT_HTML, PAGE_SCRIPT, StudioService, open_session, studio_html
 
 ROOT = Path(__file__).resolve().parents[2]
 TOKEN = "s3cret-token"
@@ -68,6 +68,14 @@ def test_off_loopback_needs_a_token(hub: Hub) -> None:
         StudioService(hub, open_session(hub, None), host="0.0.0.0", port=0, api_port=0)
 
 
+def test_the_page_is_visers_client_with_the_studio_script_at_the_end_of_its_body() -> None:
+    page, client, script = studio_html(), CLIENT_HTML.read_bytes(), PAGE_SCRIPT.read_bytes()
+    at = page.find(script)
+    assert at > 0 and page.count(b"</body>") == client.count(b"</body>") == 1
+    assert page.index(b"</body>") > at > page.index(b'<div id="root">')
+    assert page.replace(b"<script>\n" + script + b"</script>\n", b"") == client
+
+
 def test_one_token_check_covers_page_api_and_websocket(guarded: Any) -> None:
     for base in (guarded.url.rstrip("/"), guarded.api_url):
         assert httpx.get(f"{base}/").status_code == 401
@@ -80,6 +88,7 @@ def test_one_token_check_covers_page_api_and_websocket(guarded: Any) -> None:
     with httpx.Client(base_url=guarded.url.rstrip("/")) as c:
         r = c.get("/", params={"token": TOKEN})
         assert r.status_code == 200 and b"<html" in r.content[:2000].lower()
+        assert PAGE_SCRIPT.read_bytes() in r.content  # the page served is studio_html()
         cookie = r.headers["set-cookie"]
         assert "studio_token=" in cookie and "HttpOnly" in cookie and "SameSite=Strict" in cookie
         assert c.get("/api/sessions").status_code == 200  # the cookie, no header

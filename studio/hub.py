@@ -710,6 +710,9 @@ class _Worker:
             got = self.session.preview_learn()
         except StudioError:
             return
+        except Exception:  # a preview is only a head start: never let it stop the learning
+            log.exception("session %s: the preview failed", self.sid)
+            return
         if got is None:
             return
         learned, ellipses = got

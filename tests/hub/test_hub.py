@@ -507,3 +507,17 @@ def test_a_failed_save_is_reported_and_tried_again(
     assert sessionfile.load_session(store / f"{sid}.zip").name == "first"  # intact
     until(sub, "saved", saved=True)
     assert sessionfile.load_session(store / f"{sid}.zip").name == "second"
+
+
+def test_a_failing_preview_leaves_the_learning_whole(
+    hub: Hub, c_shape: str, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
+    def broken(self: Session) -> None:
+        raise RuntimeError("a bug in the preview")
+
+    monkeypatch.setattr(Session, "preview_learn", broken)
+    sub = hub.subscribe(c_shape, snapshot=False)
+    hub.patch_params(c_shape, {"skill.stiffness": 140.0}).result(30)
+    learned = until(sub, "learned")["learned"]
+    assert learned["provisional"] is False and learned["params"]["skill"]["stiffness"] == 140.0
+    assert "the preview failed" in caplog.text

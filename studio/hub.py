@@ -689,6 +689,8 @@ class _Worker:
         except RunCancelled:
             raise
         except StudioError as exc:
+            with self.lock:  # a preview shown before the failure is not the session's result
+                self.snapshot.set("learned", self._learned_view())
             self.publish("learn_failed", error=error_info(exc))
             raise
         view = self._learned_view()
@@ -703,8 +705,8 @@ class _Worker:
         ``"auto"`` chooses again) as a ``"learned"`` event whose view says ``provisional``.
 
         Not saved and not kept as the session's result: the snapshot shows it until the full
-        result, or the next change, replaces it. A failure here is left to the full learning to
-        report; a newer change waiting stops the learning before the long part.
+        result, its failure or the next change replaces it. A failure here is left to the full
+        learning to report; a newer change waiting stops the learning before the long part.
         """
         try:
             got = self.session.preview_learn()

@@ -521,3 +521,24 @@ def test_a_failing_preview_leaves_the_learning_whole(
     learned = until(sub, "learned")["learned"]
     assert learned["provisional"] is False and learned["params"]["skill"]["stiffness"] == 140.0
     assert "the preview failed" in caplog.text
+
+
+def test_a_preview_is_not_left_in_the_state_when_the_learning_then_fails(
+    hub: Hub, c_shape: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import studio.learn
+
+    real = studio.learn.fit_dmp_gmr
+
+    def auto_fails(*args: Any, **kwargs: Any) -> Any:
+        if args[1] == "auto":
+            raise DataError("no K could be chosen")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(studio.learn, "fit_dmp_gmr", auto_fails)
+    sub = hub.subscribe(c_shape, snapshot=False)
+    hub.patch_params(c_shape, {"skill.stiffness": 145.0}).result(30)
+    assert until(sub, "learned")["learned"]["provisional"] is True
+    until(sub, "learn_failed")
+    got = hub.session(c_shape)["learned"]
+    assert got["provisional"] is False and got["stale"] is True

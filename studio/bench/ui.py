@@ -72,21 +72,6 @@ _INSTRUMENT = """() => {
   requestAnimationFrame(frame);
 }"""
 
-_PROJECT = """([name, x, y, z]) => {
-  // Screen position of a point given in the frame of scene node `name`.
-  const node = window.__viserMutable.nodeRefFromName[name];
-  node.updateMatrixWorld();
-  const cam = window.__viserMutable.camera;
-  cam.updateMatrixWorld();
-  const mul = (M, a) => [0, 1, 2, 3].map(
-    (r) => M[r] * a[0] + M[4 + r] * a[1] + M[8 + r] * a[2] + M[12 + r] * a[3]);
-  const c = mul(cam.projectionMatrix.elements,
-                mul(cam.matrixWorldInverse.elements, mul(node.matrixWorld.elements, [x, y, z, 1])));
-  const rect = window.__viserMutable.canvas.getBoundingClientRect();
-  return [rect.left + (c[0] / c[3] + 1) / 2 * rect.width,
-          rect.top + (1 - c[1] / c[3]) / 2 * rect.height];
-}"""
-
 
 def _skipped(why: str) -> list[BenchRow]:
     return [
@@ -280,8 +265,8 @@ def run(*, quick: bool = False) -> list[BenchRow]:
 
                 # The goal: drag its x arrow a few pixels per step.
                 samples = []
-                grab = page.evaluate(_PROJECT, ["/handles/goal", 0.3, 0.0, 0.0])
-                ahead = page.evaluate(_PROJECT, ["/handles/goal", 0.5, 0.0, 0.0])
+                grab = b.screen_point(page, "/handles/goal", (0.3, 0.0, 0.0))
+                ahead = b.screen_point(page, "/handles/goal", (0.5, 0.0, 0.0))
                 d = np.array(ahead) - np.array(grab)
                 d = d / max(float(np.hypot(*d)), 1e-9) * 5.0  # 5 px a step along the arrow
                 page.mouse.move(*grab)

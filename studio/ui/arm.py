@@ -600,6 +600,16 @@ def build_arm_panel(server: viser.ViserServer, tab: Any) -> ArmPanel:
     schema = describe()
     model = sawyer()
     folders: dict[str, Any] = {}
+
+    def choice(label: str, options: dict[str, Any], name: str) -> Any:
+        """A dropdown over ``options``' labels, at the first, hinted by parameter ``name``."""
+        return gui.add_dropdown(
+            label,
+            options=tuple(options),
+            initial_value=next(iter(options)),
+            hint=schema[name]["description"],
+        )
+
     with tab:
         mode_note = gui.add_markdown(
             "The Arm mode shows arm sessions (a demonstrator's right arm → a simulated Sawyer). "
@@ -612,12 +622,7 @@ def build_arm_panel(server: viser.ViserServer, tab: Any) -> ArmPanel:
             )
             demos_folder = f
             demos_note = gui.add_markdown("")
-            mapping = gui.add_dropdown(
-                "Mapping",
-                options=tuple(MAPPING_OPTIONS),
-                initial_value=next(iter(MAPPING_OPTIONS)),
-                hint=schema["arm.mapping"]["description"],
-            )
+            mapping = choice("Mapping", MAPPING_OPTIONS, "arm.mapping")
             k = schema["arm.n_components"]
             n_components = gui.add_slider(
                 "GMM components",
@@ -631,18 +636,8 @@ def build_arm_panel(server: viser.ViserServer, tab: Any) -> ArmPanel:
                 "Auto", hint="choose K among 3..5 by model selection (arm.n_components = auto)"
             )
             k_note = gui.add_markdown("")
-            pca = gui.add_dropdown(
-                "PCA",
-                options=tuple(PCA_OPTIONS),
-                initial_value=next(iter(PCA_OPTIONS)),
-                hint=schema["arm.pca"]["description"],
-            )
-            time_warp = gui.add_dropdown(
-                "Time warp",
-                options=tuple(TIME_WARP_OPTIONS),
-                initial_value=next(iter(TIME_WARP_OPTIONS)),
-                hint=schema["arm.time_warp"]["description"],
-            )
+            pca = choice("PCA", PCA_OPTIONS, "arm.pca")
+            time_warp = choice("Time warp", TIME_WARP_OPTIONS, "arm.time_warp")
             learn_status = gui.add_markdown("Nothing learnt yet.")
             reproduce = gui.add_button(
                 "Reproduce",

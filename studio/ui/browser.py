@@ -93,6 +93,49 @@ def open_arm(page: Any, url: str, *, timeout_ms: float = 40_000) -> None:
     close_toast(page)
 
 
+def watch_errors(page: Any) -> list[str]:
+    """The page's console errors and uncaught exceptions from now on, as a list that grows
+    (also kept as ``page.studio_errors``)."""
+    errors: list[str] = []
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    page.on("pageerror", lambda e: errors.append(f"pageerror: {e}"))
+    page.studio_errors = errors
+    return errors
+
+
+def screenshot(page: Any, path: Path) -> None:
+    """A screenshot of the page as a person would see it: the software-rendering notice
+    closed, no hover tooltip, no focus ring, a frame or two of SwiftShader drawn."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    close_toast(page, wait=False)
+    page.mouse.move(5, 795)
+    page.evaluate("() => document.activeElement && document.activeElement.blur()")
+    page.wait_for_timeout(500)
+    page.screenshot(path=str(path))
+
+
+_SCREEN_POINT = """([name, x, y, z]) => {
+  const node = window.__viserMutable.nodeRefFromName[name];
+  node.updateMatrixWorld();
+  const cam = window.__viserMutable.camera;
+  cam.updateMatrixWorld();
+  const mul = (M, a) => [0, 1, 2, 3].map(
+    (r) => M[r] * a[0] + M[4 + r] * a[1] + M[8 + r] * a[2] + M[12 + r] * a[3]);
+  const c = mul(cam.projectionMatrix.elements,
+                mul(cam.matrixWorldInverse.elements, mul(node.matrixWorld.elements, [x, y, z, 1])));
+  const rect = window.__viserMutable.canvas.getBoundingClientRect();
+  return [rect.left + (c[0] / c[3] + 1) / 2 * rect.width,
+          rect.top + (1 - c[1] / c[3]) / 2 * rect.height];
+}"""
+
+
+def screen_point(page: Any, name: str, xyz: tuple[float, float, float]) -> tuple[float, float]:
+    """Where on the page (CSS px) the point ``xyz``, given in scene node ``name``'s frame, is
+    drawn with this tab's camera (the node's world matrix, then view and projection)."""
+    x, y = page.evaluate(_SCREEN_POINT, [name, *xyz])
+    return float(x), float(y)
+
+
 def node_pose(page: Any, name: str) -> tuple[list[float], list[float]] | None:
     """A scene node's pose (in its parent) as the page has it: (position (3,), wxyz (4,)), or
     None (``window.__viserMutable.nodePoseData``, where the client keeps the poses it got)."""

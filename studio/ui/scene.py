@@ -205,15 +205,6 @@ def dashed_segments(
     return seg[::2]
 
 
-def ellipse_points(mean: np.ndarray, cov: np.ndarray, *, n_sigma: float = 2.0, n: int = 48):
-    """(n, 2) points of the ``n_sigma`` ellipse of a 2-D Gaussian (closed: first ≠ last)."""
-    w, V = np.linalg.eigh(0.5 * (cov + cov.T))
-    r = n_sigma * np.sqrt(np.maximum(w, 0.0))
-    a = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
-    circle = np.column_stack([np.cos(a) * r[0], np.sin(a) * r[1]])
-    return mean + circle @ V.T
-
-
 def ellipse_sides(radius: float, tol: float = DRAW_TOLERANCE_M) -> int:
     """Sides of a regular polygon inscribed in a circle of ``radius`` [m] whose edges stay
     within ``tol`` of it: the sagitta r(1 − cos(π/n)) ≤ tol, within 12 to 48 sides."""
@@ -221,6 +212,25 @@ def ellipse_sides(radius: float, tol: float = DRAW_TOLERANCE_M) -> int:
         return 12
     n = math.pi / math.acos(max(-1.0, 1.0 - tol / radius))
     return int(min(48, max(12, math.ceil(n))))
+
+
+def ellipse_points(
+    mean: np.ndarray,
+    cov: np.ndarray,
+    *,
+    n_sigma: float = 2.0,
+    n: int | None = 48,
+    tol: float = DRAW_TOLERANCE_M,
+) -> np.ndarray:
+    """(n, 2) points of the ``n_sigma`` ellipse of a 2-D Gaussian (closed: first ≠ last);
+    ``n=None``: as few as keep it within ``tol`` (:func:`ellipse_sides` of its major radius)."""
+    w, V = np.linalg.eigh(0.5 * (cov + cov.T))
+    r = n_sigma * np.sqrt(np.maximum(w, 0.0))
+    if n is None:
+        n = ellipse_sides(float(r.max()), tol)
+    a = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+    circle = np.column_stack([np.cos(a) * r[0], np.sin(a) * r[1]])
+    return mean + circle @ V.T
 
 
 def ellipse_segments(
@@ -239,11 +249,7 @@ def ellipse_segments(
     """
     out = []
     for m, c in zip(means, covs, strict=True):
-        sides = n
-        if sides is None:
-            major = n_sigma * math.sqrt(max(float(np.linalg.eigvalsh(0.5 * (c + c.T))[-1]), 0.0))
-            sides = ellipse_sides(major, tol)
-        p = ellipse_points(m, c, n_sigma=n_sigma, n=sides)
+        p = ellipse_points(m, c, n_sigma=n_sigma, n=n, tol=tol)
         out.append(polyline_segments(np.vstack([p, p[:1]]), z))
     return np.concatenate(out) if out else np.zeros((0, 2, 3), np.float32)
 

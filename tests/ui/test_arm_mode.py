@@ -165,12 +165,7 @@ def test_the_studio_enters_and_leaves_arm_mode(tmp_path: Path) -> None:
 
 
 def shot(page: Any, name: str) -> None:
-    IMG.mkdir(parents=True, exist_ok=True)
-    b.close_toast(page, wait=False)
-    page.mouse.move(5, 795)  # no hover tooltip over what is shown
-    page.evaluate("() => document.activeElement && document.activeElement.blur()")
-    page.wait_for_timeout(500)  # a frame or two of SwiftShader
-    page.screenshot(path=str(IMG / f"{name}.png"))
+    b.screenshot(page, IMG / f"{name}.png")
 
 
 @pytest.fixture(scope="module")
@@ -193,11 +188,8 @@ def arm_api(arm_service: Any) -> Iterator[httpx.Client]:
 @pytest.fixture(scope="module")
 def page(browser: Any, arm_service: Any) -> Any:
     pg = browser.pages[0] if browser.pages else browser.new_page()
-    errors: list[str] = []
-    pg.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
-    pg.on("pageerror", lambda e: errors.append(f"pageerror: {e}"))
+    b.watch_errors(pg)
     b.open_arm(pg, arm_service.url)
-    pg.studio_errors = errors
     return pg
 
 
@@ -307,22 +299,6 @@ def test_reproduce_plays_the_learned_trajectory_and_pauses(
     assert page.studio_errors == []
 
 
-_PROJECT = """([name, x, y, z]) => {
-  // Screen position of a point given in the frame of scene node `name` (studio/bench/ui.py).
-  const node = window.__viserMutable.nodeRefFromName[name];
-  node.updateMatrixWorld();
-  const cam = window.__viserMutable.camera;
-  cam.updateMatrixWorld();
-  const mul = (M, a) => [0, 1, 2, 3].map(
-    (r) => M[r] * a[0] + M[4 + r] * a[1] + M[8 + r] * a[2] + M[12 + r] * a[3]);
-  const c = mul(cam.projectionMatrix.elements,
-                mul(cam.matrixWorldInverse.elements, mul(node.matrixWorld.elements, [x, y, z, 1])));
-  const rect = window.__viserMutable.canvas.getBoundingClientRect();
-  return [rect.left + (c[0] / c[3] + 1) / 2 * rect.width,
-          rect.top + (1 - c[1] / c[3]) / 2 * rect.height];
-}"""
-
-
 @pytest.mark.slow
 def test_correction_with_sliders_and_the_handle_adds_a_kinesthetic_demonstration(
     page: Any, arm_service: Any, arm_api: httpx.Client, ui_hub: Any
@@ -348,8 +324,8 @@ def test_correction_with_sliders_and_the_handle_adds_a_kinesthetic_demonstration
 
     # the drag handle on the flange: its z arrow dragged up in the page → IK → the sliders
     up = flange_in_page(page)[2]
-    grab = page.evaluate(_PROJECT, ["/arm/sawyer/ee", 0.0, 0.0, 0.14])
-    ahead = page.evaluate(_PROJECT, ["/arm/sawyer/ee", 0.0, 0.0, 0.3])
+    grab = b.screen_point(page, "/arm/sawyer/ee", (0.0, 0.0, 0.14))
+    ahead = b.screen_point(page, "/arm/sawyer/ee", (0.0, 0.0, 0.3))
     d = np.array(ahead) - np.array(grab)
     d = d / max(float(np.hypot(*d)), 1e-9) * 6.0
     page.mouse.move(*grab)

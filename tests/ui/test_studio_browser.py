@@ -65,22 +65,14 @@ RUN_PLOTS = ("x error", "y error", "heading error", "speed", "steering", "contro
 
 
 def shot(page: Any, name: str) -> None:
-    IMG.mkdir(parents=True, exist_ok=True)
-    b.close_toast(page, wait=False)
-    page.mouse.move(5, 795)  # no hover tooltip over what is shown
-    page.evaluate("() => document.activeElement && document.activeElement.blur()")
-    page.wait_for_timeout(400)  # a frame or two of SwiftShader
-    page.screenshot(path=str(IMG / f"ui_{name}.png"))
+    b.screenshot(page, IMG / f"ui_{name}.png")
 
 
 @pytest.fixture(scope="module")
 def page(browser: Any, service: Any) -> Any:
     pg = browser.pages[0] if browser.pages else browser.new_page()
-    errors: list[str] = []
-    pg.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
-    pg.on("pageerror", lambda e: errors.append(f"pageerror: {e}"))
+    b.watch_errors(pg)
     b.open_studio(pg, service.url)
-    pg.studio_errors = errors
     return pg
 
 

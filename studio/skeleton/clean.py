@@ -414,7 +414,9 @@ def hampel_spikes(
 
     With ``m_t`` the coordinate-wise median of the ``window`` samples centred on ``t`` (NaN
     ignored), the residual ``r_t = |p_t - m_t|`` and its local scale
-    ``S_t = 1.4826 · median_{u in window(t)} r_u``::
+    ``S_t = 1.4826 · median_{u in window(t)} r_u`` (where the ends cut a window short, the
+    median is taken of its samples moved to t along their median velocity, so that it does not
+    lag a moving joint)::
 
         spike  <=>  r_t > max(k · S_t, min_m)
 
@@ -445,6 +447,17 @@ def hampel_spikes(
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         med = np.nanmedian(sliding_window_view(padded, w, axis=0), axis=-1)  # (T, J, 3)
+        # The first and last ``half`` windows are cut short by the ends, so their plain median
+        # lags a moving joint by up to half a window (at 1 m/s, 33 mm a frame: a false spike at
+        # the end of a walk). There each sample is first moved to t along the window's median
+        # velocity (median of its frame-to-frame steps): p_u + (t − u)·v, whose median is the
+        # position on a straight run, and a spike (one sample, two steps) moves neither.
+        for row in sorted({*range(min(half, t)), *range(max(t - half, 0), t)}):
+            lo, hi = max(0, row - half), min(t, row + half + 1)
+            win = positions[lo:hi]
+            v = np.nan_to_num(np.nanmedian(np.diff(win, axis=0), axis=0)) if hi - lo > 1 else 0.0
+            moved = win + (row - np.arange(lo, hi))[:, None, None] * v
+            med[row] = np.nanmedian(moved, axis=0)
         resid = np.linalg.norm(positions - med, axis=-1)  # (T, J)
         rpad = np.pad(resid, ((half, half), (0, 0)), constant_values=np.nan)
         scale = MAD_TO_SIGMA * np.nanmedian(sliding_window_view(rpad, w, axis=0), axis=-1)

@@ -7,7 +7,7 @@ from functools import cache
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from studio.errors import ConfigError, DataError
@@ -170,6 +170,7 @@ def test_spikes_on_a_still_person_are_removed_and_jitter_is_kept() -> None:
     direction=st.sampled_from([0, 1, 2]),
     seed=st.integers(0, 2**16),
 )
+@example(velocity=1.0, direction=2, seed=520)  # a walk's last frames: a cut-short window lagged
 def test_hampel_keeps_straight_fast_motion_and_finds_spikes(
     velocity: float, direction: int, seed: int
 ) -> None:

@@ -48,7 +48,9 @@ def test_an_arm_session_round_trips_bit_for_bit(arm_bytes: bytes) -> None:
     assert session_to_bytes(s) == arm_bytes
     assert s.learned is not None and isinstance(s.learned.plan, ArmPlan)
     assert s.learned_is_current() and not s.run_is_current()  # the run was before the kin demo
-    original = _arm_session()
+    original = _arm_session()  # made again: learning and reproducing are deterministic
+    # ... but made a moment later, maybe in the next second of the clock
+    original.created, original.modified = s.created, s.modified
     assert s.equals(original)
     a, b = s.learned.plan, original.learned.plan
     for k in ("t", "q", "mean", "covariance", "band", "pca_mean", "pca_components"):

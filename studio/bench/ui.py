@@ -15,7 +15,9 @@ app's WebSocket proxy, as ``studio serve`` composes them) and headless Chromium 
 * the goal: a mouse drag of the goal handle's x arrow, a few pixels per step;
 * ``GMM components`` dragged with ``Shadows`` ticked (the studio's default is off);
 * ``GMM components`` dragged with the canvas's pixel ratio held at 1 (viser lowers it to 0.75
-  when frames come slowly; each row's note says the ratio it ended at).
+  when frames come slowly; each row's note says the ratio it ended at);
+* and so with the canvas antialiased as well (``?antialias=on``): the studio's page leaves
+  multisampling out where WebGL is rendered in software, as here (each row's note says which).
 
 One step at a time (closed loop): the next input waits for the previous update. The browser
 time is from the input event's own time stamp (``event.timeStamp``: ``keydown`` or
@@ -178,17 +180,23 @@ def _drag_steps(
     return samples
 
 
-#: The canvas's pixel ratio: viser lowers it (to 0.75 at least) when frames come slowly.
-_PIXEL_RATIO = """() => {
+#: The canvas's pixel ratio (viser lowers it, to 0.75 at least, when frames come slowly) and
+#: whether its WebGL context multisamples (web_assets/studio_page.js: not in software WebGL).
+_CANVAS = """() => {
   const c = window.__viserMutable.canvas;
-  return c.width / Math.max(c.clientWidth, 1) / window.devicePixelRatio;
+  const gl = c.getContext('webgl2');
+  return [c.width / Math.max(c.clientWidth, 1) / window.devicePixelRatio,
+          gl ? gl.getContextAttributes().antialias : null];
 }"""
 
 
 def _row(page: Any, what: str, samples: list[tuple[float, float]], note: str) -> BenchRow:
-    """A row of browser latencies; the note says the canvas's pixel ratio at the row's end."""
+    """A row of browser latencies; the note says the canvas's pixel ratio at the row's end and
+    whether it was antialiased."""
     with contextlib.suppress(Exception):
-        note = f"{note}; canvas pixel ratio {page.evaluate(_PIXEL_RATIO):.3g} at the end"
+        ratio, aa = page.evaluate(_CANVAS)
+        aa_ = "on" if aa else "off"
+        note = f"{note}; canvas pixel ratio {ratio:.3g} at the end, antialiasing {aa_}"
     br = np.array([s[0] for s in samples])
     sv = np.array([s[1] for s in samples if math.isfinite(s[1])])
     p95 = float(np.percentile(br, 95)) if len(br) else math.nan
@@ -320,6 +328,23 @@ def run(*, quick: bool = False) -> list[BenchRow]:
                         "GMM components, dragged, pixel ratio held at 1",
                         samples,
                         "as the row `GMM components, dragged`, the page opened with ?fixedDpr=1",
+                    )
+                )
+
+                # And with viser's own full quality: pixel ratio 1 and the context antialiased
+                # (studio_page.js leaves multisampling out in software WebGL unless asked).
+                b.open_studio(page, svc.url.rstrip("/") + "/?fixedDpr=1&antialias=on")
+                page.evaluate(_INSTRUMENT)
+                b.tab(page, "Learn")
+                time.sleep(0.5)
+                samples = _drag_steps(page, studio, "GMM components", "skill.n_components", k_moves)
+                rows.append(
+                    _row(
+                        page,
+                        "GMM components, dragged, pixel ratio 1 and antialiased",
+                        samples,
+                        "as the row `GMM components, dragged`, the page opened with "
+                        "?fixedDpr=1&antialias=on",
                     )
                 )
         finally:

@@ -1319,8 +1319,7 @@ class ArmMode:
             cam.position = tuple(position)
             cam.look_at = tuple(look)
             cam.up = (0.0, 0.0, 1.0)
-            grid = self.st.scene.grid
-            grid.position = (0.0, 0.0, 0.0)
+            self.st.scene.place_grid((0.0, 0.0))
             targets = (
                 list(server.get_clients().values()) if clients is True else list(clients or ())
             )

@@ -11,7 +11,8 @@ arrays sends nothing (viser drops unchanged properties).
 Scene tree (each top-level frame is a layer, see :data:`LAYERS` and
 :meth:`StudioScene.set_visible`)::
 
-    /floor/grid  /floor/world                              floor grid and world axes
+    /floor/grid/{cells,sections}  /floor/world             floor grid (lines) and world axes
+    /floor/shadow_grid                                     the grid that receives shadows
     /sensor/kinect/{body,frustum,label}                    the Kinect and its field of view
     /skeleton/{bones,joints}                               current frame's body
     /demos/{selected,other,starts,label_<i>}               demonstrations' ground tracks
@@ -54,6 +55,34 @@ LAYERS: tuple[str, ...] = (
     "reference",
     "trail",
 )
+
+#: The floor grid: side [m] until the first camera frames the workspace, cell and section [m].
+GRID_EXTENT_M = 12.0
+GRID_CELL_M = 0.25
+GRID_SECTION_M = 1.0
+GRID_CELL_RGB = (228, 228, 228)
+GRID_SECTION_RGB = (182, 182, 182)
+
+
+def _grid_segments(extent_m: float, cell_m: float, *, sections: bool) -> np.ndarray:
+    """The grid's lines as (N, 2, 3) float32 segments [m] on z = 0, centred on the origin.
+
+    ``sections=True``: the lines on whole multiples of :data:`GRID_SECTION_M`; otherwise the
+    others (every ``cell_m``), so that no line is drawn twice.
+    """
+    half = extent_m / 2
+    ticks = np.arange(-half, half + cell_m / 2, cell_m)
+    r = ticks / GRID_SECTION_M
+    on_section = np.abs(r - np.round(r)) < 1e-6
+    ticks = ticks[on_section] if sections else ticks[~on_section]
+    n = len(ticks)
+    seg = np.zeros((2 * n, 2, 3), dtype=np.float32)
+    seg[:n, :, 0] = ticks[:, None]  # lines along y
+    seg[:n, 0, 1], seg[:n, 1, 1] = -half, half
+    seg[n:, :, 1] = ticks[:, None]  # lines along x
+    seg[n:, 0, 0], seg[n:, 1, 0] = -half, half
+    return seg
+
 
 #: tab10, the demonstrations' palette (cycled).
 PALETTE: tuple[tuple[int, int, int], ...] = (
@@ -142,34 +171,61 @@ def simplify_polyline(xy: np.ndarray, tol: float = DRAW_TOLERANCE_M) -> np.ndarr
 
     A span (i, j) keeps its farthest interior vertex k, ``argmax ‖x_k − proj_[x_i, x_j](x_k)‖``
     (distance to the segment, not the line, so a path that turns back on itself keeps its
-    turn), and is split there while that distance exceeds ``tol``.
+    turn; the first of equals), and is split there while that distance exceeds ``tol``.
+    :func:`simplify_polylines` does several at once.
     """
-    n = len(xy)
-    if n <= 2 or not tol > 0:
-        return xy
-    keep = np.zeros(n, dtype=bool)
-    keep[0] = keep[-1] = True
-    spans = [(0, n - 1)]
+    return simplify_polylines([xy], tol)[0]
+
+
+def simplify_polylines(
+    lines: Sequence[np.ndarray], tol: float = DRAW_TOLERANCE_M
+) -> list[np.ndarray]:
+    """:func:`simplify_polyline` of each of ``lines`` (each (n_i, d)), computed together.
+
+    A span's split depends on its own two ends only, so the spans are independent and every
+    span of one depth is split in one vectorised round (all polylines' spans alike): as many
+    rounds as the deepest split, each a few whole-array numpy operations, instead of one
+    Python iteration per kept vertex (a path, its band's two edges: 8 ms → 2 ms a redraw).
+    """
+    arrays = [np.asarray(xy) for xy in lines]
+    out: list[np.ndarray | None] = [xy if len(xy) <= 2 or not tol > 0 else None for xy in arrays]
+    todo = [i for i, o in enumerate(out) if o is None]
+    if not todo:
+        return [o for o in out if o is not None]
+    X = np.concatenate([arrays[i].astype(np.float64, copy=False) for i in todo])
+    sizes = np.array([len(arrays[i]) for i in todo])
+    ends = np.cumsum(sizes)
+    keep = np.zeros(len(X), dtype=bool)
+    keep[ends - sizes] = keep[ends - 1] = True
+    lo, hi = ends - sizes, ends - 1  # the open spans: first and last vertex of each
     tol2 = tol * tol
-    while spans:
-        i, j = spans.pop()
-        if j <= i + 1:
-            continue
-        a = xy[i]
-        d = xy[j] - a
-        rel = xy[i + 1 : j] - a
-        length2 = float(d @ d)
-        if length2 > 0.0:
-            t = np.clip(rel @ d / length2, 0.0, 1.0)
-            rel = rel - t[:, None] * d
+    while len(lo):
+        inner = hi - lo - 1
+        lo, hi, inner = lo[inner > 0], hi[inner > 0], inner[inner > 0]
+        if not len(lo):
+            break
+        owner = np.repeat(np.arange(len(lo)), inner)
+        first = np.cumsum(inner) - inner  # each span's first row in the flat arrays
+        idx = np.arange(len(owner)) - first[owner] + lo[owner] + 1
+        a = X[lo]
+        d = X[hi] - a
+        length2 = np.einsum("ij,ij->i", d, d)
+        rel = X[idx] - a[owner]
+        t = np.einsum("ij,ij->i", rel, d[owner]) / np.where(length2 > 0, length2, 1.0)[owner]
+        rel -= np.clip(t, 0.0, 1.0)[:, None] * d[owner]
         dist2 = np.einsum("ij,ij->i", rel, rel)
-        k = int(np.argmax(dist2))
-        if dist2[k] > tol2:
-            m = i + 1 + k
-            keep[m] = True
-            spans.append((i, m))
-            spans.append((m, j))
-    return xy[keep]
+        best = np.maximum.reduceat(dist2, first)
+        # the first vertex at the span's maximum (np.argmax's choice among equals)
+        at_max = np.where(dist2 == best[owner], np.arange(len(owner)), len(owner))
+        k = np.minimum.reduceat(at_max, first)
+        split = best > tol2
+        m = idx[k[split]]
+        keep[m] = True
+        lo, hi = np.concatenate([lo[split], m]), np.concatenate([m, hi[split]])
+    kept = np.split(keep, ends[:-1])
+    for i, mask in zip(todo, kept, strict=True):
+        out[i] = arrays[i][mask]
+    return [o for o in out if o is not None]
 
 
 def decimate(xy: np.ndarray, max_points: int) -> np.ndarray:
@@ -412,18 +468,39 @@ class StudioScene:
                 name: sc.add_frame(f"/{name}", show_axes=False) for name in LAYERS
             }
             self._floor = sc.add_frame("/floor", show_axes=False)
-            self.grid = sc.add_grid(
-                "/floor/grid",
-                width=12.0,
-                height=12.0,
-                cell_size=0.25,
-                section_size=1.0,
-                cell_color=(215, 215, 215),
-                section_color=(160, 160, 160),
+            # The floor grid is drawn as plain line segments, one pixel wide. viser's shader grid
+            # runs a fragment program over the whole floor plane; in a software-rendered browser
+            # that is a third of a frame (docs/ui.md, "Measured"). The shader grid is kept for
+            # `Shadows`: its plane is what receives the robot's shadow.
+            self.grid = sc.add_frame("/floor/grid", show_axes=False)
+            self._grid_cells = sc.add_line_segments(
+                "/floor/grid/cells",
+                points=_grid_segments(GRID_EXTENT_M, GRID_CELL_M, sections=False),
+                colors=GRID_CELL_RGB,
+                thickness=1.5,
+                thickness_units="screen",
+            )
+            self._grid_sections = sc.add_line_segments(
+                "/floor/grid/sections",
+                points=_grid_segments(GRID_EXTENT_M, GRID_CELL_M, sections=True),
+                colors=GRID_SECTION_RGB,
+                thickness=2.0,
+                thickness_units="screen",
+            )
+            self._shadow_floor = sc.add_grid(
+                "/floor/shadow_grid",
+                width=GRID_EXTENT_M,
+                height=GRID_EXTENT_M,
+                cell_size=GRID_CELL_M,
+                section_size=GRID_SECTION_M,
+                cell_color=GRID_CELL_RGB,
+                section_color=GRID_SECTION_RGB,
                 plane_color=(250, 250, 250),
                 plane_opacity=0.6,
                 shadow_opacity=0.1,
+                visible=False,
             )
+            self._grid_extent_m = GRID_EXTENT_M
             self.world = sc.add_frame("/floor/world", axes_length=0.3, axes_radius=0.008)
             # viser's key + fill directional lights and its environment map. Shadows are off
             # until the operator ticks `Shadows`: the key light's three shadow cascades more
@@ -487,10 +564,9 @@ class StudioScene:
             cam.position = tuple(position)
             cam.look_at = tuple(look)
             cam.up = (0.0, 0.0, 1.0)
-            self.grid.position = (round(float(centre[0])), round(float(centre[1])), 0.0)
-            extent = 2 * math.ceil(size) + 4.0
-            self.grid.width = extent
-            self.grid.height = extent
+            self.place_grid(
+                (round(float(centre[0])), round(float(centre[1]))), 2 * math.ceil(size) + 4.0
+            )
             if clients is True:
                 targets = list(self.server.get_clients().values())
             else:
@@ -508,10 +584,35 @@ class StudioScene:
         with self._lock:
             self.layers[layer].visible = bool(visible)
 
+    def place_grid(self, centre_xy: tuple[float, float], extent_m: float | None = None) -> None:
+        """Centre the floor grid on ``centre_xy`` [m]; ``extent_m`` its side [m] (kept if None).
+
+        The side is rounded up to whole sections (1 m), so the grid ends on a section line.
+        """
+        with self._lock, self.server.atomic():
+            position = (float(centre_xy[0]), float(centre_xy[1]), 0.0)
+            self.grid.position = position
+            self._shadow_floor.position = position
+            if extent_m is None:
+                return
+            extent = float(GRID_SECTION_M * math.ceil(float(extent_m) / GRID_SECTION_M))
+            if extent != self._grid_extent_m:
+                self._grid_extent_m = extent
+                self._grid_cells.points = _grid_segments(extent, GRID_CELL_M, sections=False)
+                self._grid_sections.points = _grid_segments(extent, GRID_CELL_M, sections=True)
+                self._shadow_floor.width = extent
+                self._shadow_floor.height = extent
+
     def set_shadows(self, on: bool) -> None:
-        """Let the default key light cast shadows (onto the floor grid) or not (the default)."""
-        with self._lock:
+        """Let the default key light cast shadows (onto the floor grid) or not (the default).
+
+        With shadows the floor is viser's shader grid, whose plane receives them; without, the
+        cheaper line grid.
+        """
+        with self._lock, self.server.atomic():
             self.server.scene.configure_default_lights(enabled=True, cast_shadow=bool(on))
+            self._shadow_floor.visible = bool(on)
+            self.grid.visible = not on
 
     # ------------------------------------------------------------------ the Kinect
 
@@ -667,15 +768,14 @@ class StudioScene:
                 "other": ([], []),
             }
             starts, start_cols = [], []
+            drawn = simplify_polylines(tracks)
             for i, (xy, sel) in enumerate(zip(tracks, selected, strict=True)):
                 if len(xy) == 0:
                     continue
                 base = np.array(PALETTE[i % len(PALETTE)], dtype=np.float64)
                 col = base if sel else base + (255 - base) * 0.6
                 if len(xy) >= 2:
-                    seg = polyline_segments(
-                        simplify_polyline(xy), Z_DEMOS + (0.0005 if sel else 0.0)
-                    )
+                    seg = polyline_segments(drawn[i], Z_DEMOS + (0.0005 if sel else 0.0))
                     groups["selected" if sel else "other"][0].append(seg)
                     groups["selected" if sel else "other"][1].append(
                         np.broadcast_to(col.astype(np.uint8), seg.shape).copy()
@@ -786,25 +886,25 @@ class StudioScene:
             p = np.asarray(path, dtype=np.float64).reshape(-1, 2)
             good = np.all(np.isfinite(p), axis=1)
             p = p[good]
-            seg = (
-                polyline_segments(simplify_polyline(p), Z_PLAN)
-                if len(p) >= 2
-                else np.zeros((0, 2, 3))
-            )
-            self._plan = self._lines(self._plan, "/plan/path", seg, PLAN_BLUE, 6.0)
             edges = np.zeros((0, 2, 3), np.float32)
             verts = faces = None
+            lines = [p]
             if band is not None and len(p) >= 2:
                 b = np.asarray(band, dtype=np.float64)[good]
                 left, right = band_offsets(p, b)
                 if np.max(np.hypot(*(left - right).T)) > 1e-6:
-                    edges = np.concatenate(
-                        [
-                            polyline_segments(simplify_polyline(left), Z_BAND_EDGE),
-                            polyline_segments(simplify_polyline(right), Z_BAND_EDGE),
-                        ]
-                    )
+                    lines += [left, right]
                     verts, faces = strip_mesh(left, right, Z_BAND)
+            drawn = simplify_polylines(lines)  # the path and the band's edges in one go
+            seg = polyline_segments(drawn[0], Z_PLAN) if len(p) >= 2 else np.zeros((0, 2, 3))
+            self._plan = self._lines(self._plan, "/plan/path", seg, PLAN_BLUE, 6.0)
+            if len(drawn) == 3:
+                edges = np.concatenate(
+                    [
+                        polyline_segments(drawn[1], Z_BAND_EDGE),
+                        polyline_segments(drawn[2], Z_BAND_EDGE),
+                    ]
+                )
             self._band_edges = self._lines(
                 self._band_edges, "/plan/band_edges", edges, BAND_EDGE, 1.5
             )

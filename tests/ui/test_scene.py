@@ -31,6 +31,7 @@ from studio.ui.scene import (
     ellipse_segments,
     ellipse_sides,
     simplify_polyline,
+    simplify_polylines,
 )
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -38,6 +39,9 @@ ROOT = Path(__file__).resolve().parents[2]
 #: Every node a fully drawn scene has (beyond the per-demo labels).
 NODES = (
     "/floor/grid",
+    "/floor/grid/cells",
+    "/floor/grid/sections",
+    "/floor/shadow_grid",
     "/floor/world",
     "/sensor/kinect",
     "/sensor/kinect/body",
@@ -273,6 +277,50 @@ def test_simplified_lines_stay_within_the_tolerance_and_keep_their_ends() -> Non
     assert len(simplify_polyline(smooth, 0.0)) == len(smooth)  # no tolerance: all kept
 
 
+def _rdp_one_span_at_a_time(xy: np.ndarray, tol: float) -> np.ndarray:
+    """The textbook Ramer–Douglas–Peucker, one span at a time (the reference)."""
+    keep = np.zeros(len(xy), dtype=bool)
+    keep[[0, -1]] = True
+    spans = [(0, len(xy) - 1)]
+    while spans:
+        i, j = spans.pop()
+        if j <= i + 1:
+            continue
+        d, rel = xy[j] - xy[i], xy[i + 1 : j] - xy[i]
+        if d @ d > 0:
+            rel = rel - np.clip(rel @ d / (d @ d), 0, 1)[:, None] * d
+        dist2 = np.einsum("ij,ij->i", rel, rel)
+        k = int(np.argmax(dist2))
+        if dist2[k] > tol * tol:
+            keep[i + 1 + k] = True
+            spans += [(i, i + 1 + k), (i + 1 + k, j)]
+    return xy[keep]
+
+
+def test_polylines_simplified_together_are_each_as_simplified_alone() -> None:
+    rng = np.random.default_rng(11)
+    lines = []
+    for i in range(60):
+        n = int(rng.integers(0, 400))
+        d = 2 if i < 50 else 3  # one call's lines share their dimension
+        xy = np.cumsum(rng.normal(0, 0.01, (n, d)), axis=0)
+        if n > 10 and rng.random() < 0.3:
+            xy[n // 3 : n // 2] = xy[n // 3]  # a pause: repeated points, ties in distance
+        if n > 3 and rng.random() < 0.2:
+            xy[-1] = xy[0]  # a closed loop: a span of zero length
+        lines.append(xy)
+    # two vertices equally far (1 m) from the span: the first is kept, and that decides the rest
+    lines.append(np.array([[0.0, 0], [1, 1], [2, 1], [3, 0], [4, 0], [5, 0]]))
+    flat, deep = lines[:50] + lines[60:], lines[50:60]
+    for tol in (0.0005, DRAW_TOLERANCE_M, 0.05, 0.5):
+        together = simplify_polylines(flat, tol) + simplify_polylines(deep, tol)
+        assert len(together) == len(lines)
+        for xy, got in zip(flat + deep, together, strict=True):
+            want = _rdp_one_span_at_a_time(xy, tol) if len(xy) > 2 else xy
+            np.testing.assert_array_equal(got, want)
+            assert np.array_equal(simplify_polyline(xy, tol), want)
+
+
 def test_ellipses_get_as_few_sides_as_keep_them_within_the_tolerance() -> None:
     for r in (0.001, 0.05, 0.3, 1.0, 5.0):
         n = ellipse_sides(r)
@@ -435,6 +483,34 @@ def test_none_hides_and_layers_toggle(server: viser.ViserServer, example: Simple
         scene.set_visible(layer, True)
     with pytest.raises(ValueError, match="layer"):
         scene.set_visible("nope", True)
+
+
+def test_the_floor_grid_is_lines_on_whole_cells_and_the_shadow_grid_only_with_shadows(
+    server: viser.ViserServer,
+) -> None:
+    scene = StudioScene(server)
+    get = server.scene.get_handle_by_name
+    scene.place_grid((0.0, 0.0), 12.0)
+    cells, sections = get("/floor/grid/cells").points, get("/floor/grid/sections").points
+    # every line once: 12 m at 0.25 m is 49 lines a direction, 13 of them on whole metres
+    assert cells.shape == (2 * 36, 2, 3) and sections.shape == (2 * 13, 2, 3)
+    xs = np.concatenate([cells[:36, 0, 0], sections[:13, 0, 0]])
+    np.testing.assert_allclose(np.sort(xs), np.arange(-6.0, 6.01, 0.25), atol=1e-6)
+    np.testing.assert_allclose(sections[:13, 0, 0] % 1.0, 0.0, atol=1e-6)
+    assert np.all(cells[:, :, 2] == 0) and np.abs(cells[:, :, :2]).max() == 6.0
+
+    scene.frame_camera((0.3, -2.2), (2.6, 0.4))  # 2.6 m: 2·3 + 4 = 10 m, centred on (1, -1)
+    assert tuple(get("/floor/grid").position) == (1.0, -1.0, 0.0)
+    assert np.abs(get("/floor/grid/sections").points[:, :, :2]).max() == 5.0
+    assert get("/floor/shadow_grid").width == 10.0
+    scene.place_grid((0.0, 0.0), 6.5)  # rounded up to whole sections
+    assert np.abs(get("/floor/grid/cells").points[:, :, :2]).max() == 3.5
+
+    assert get("/floor/grid").visible and not get("/floor/shadow_grid").visible
+    scene.set_shadows(True)
+    assert not get("/floor/grid").visible and get("/floor/shadow_grid").visible
+    scene.set_shadows(False)
+    assert get("/floor/grid").visible and not get("/floor/shadow_grid").visible
 
 
 def test_updates_from_many_threads(server: viser.ViserServer, example: SimpleNamespace) -> None:

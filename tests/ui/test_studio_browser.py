@@ -176,6 +176,26 @@ def test_two_tabs_stay_in_step_and_a_reconnecting_tab_gets_the_state(
     assert page.studio_errors == []
 
 
+_CONTEXT_AA = (
+    "() => window.__viserMutable.canvas.getContext('webgl2').getContextAttributes().antialias"
+)
+
+
+def test_software_webgl_draws_without_multisampling_unless_asked(
+    page: Any, small: Any, service: Any
+) -> None:
+    """web_assets/studio_page.js: the 3D view's context has no 4× samples where WebGL is
+    rendered in software (this headless Chromium: SwiftShader); ?antialias=on keeps them."""
+    info = page.evaluate("() => window.__studioRenderer")
+    assert "swiftshader" in info["renderer"].lower()
+    assert info["antialias"] is False and page.evaluate(_CONTEXT_AA) is False
+    b.open_studio(small, service.url + "?antialias=on")
+    assert small.evaluate(_CONTEXT_AA) is True
+    assert small.evaluate("() => window.__studioRenderer.antialias") is True
+    small.goto("about:blank")
+    page.bring_to_front()
+
+
 def test_with_a_token_the_browser_opens_the_page_once_with_it(
     small: Any, browser: Any, ui_hub: Any
 ) -> None:

@@ -52,6 +52,7 @@ _LLOYD_MAX_ITER = 100
 _EXP_FLOOR = -600.0
 #: Lloyd stops when the centres move less than this × the mean column variance (scikit-learn's).
 _LLOYD_TOL = 1e-4
+_EPS = float(np.finfo(np.float64).eps)
 
 
 def as_matrix(X: ArrayLike, name: str = "X") -> FloatArray:
@@ -173,7 +174,7 @@ class GaussianMixture:
             raise DataError("priors and covariances must be finite")
         if np.any(w < 0) or w.sum() <= 0:
             raise DataError("priors must be non-negative and not all zero")
-        if abs(w.sum() - 1.0) > 4.0 * K * np.finfo(np.float64).eps:
+        if abs(w.sum() - 1.0) > 4.0 * K * _EPS:
             w = w / w.sum()  # priors that already sum to 1 (to rounding) are kept bit for bit
         S = 0.5 * (S + np.swapaxes(S, 1, 2))
         diag = np.diagonal(S, axis1=1, axis2=2)
@@ -219,7 +220,7 @@ class GaussianMixture:
         """
         K = priors.shape[0]
         w = priors
-        if abs(w.sum() - 1.0) > 4.0 * K * np.finfo(np.float64).eps:
+        if abs(w.sum() - 1.0) > 4.0 * K * _EPS:
             w = w / w.sum()
         S = covariances
         # the values __init__ computes (np.outer(a, b) is a[:, None] * b), without the wrappers
@@ -433,35 +434,38 @@ def _kmeans_plus_plus(
     T = 2 + int(math.log(K))
     if B is None:
         B = _kmeans_data(Z)
-    A = np.empty((N, D + 2))  # row n: [−2 z_n, ‖z_n‖², 1]
-    np.multiply(Z, -2.0, out=A[:, :D])
-    A[:, D] = B[D + 1]
-    A[:, D + 1] = 1.0
+    At = np.empty((D + 2, N))  # column n: [−2 z_n; ‖z_n‖²; 1], built from contiguous rows
+    np.multiply(B[:D], -2.0, out=At[:D])
+    At[D] = B[D + 1]
+    At[D + 1] = 1.0
     rows = np.arange(S)
     offset = rows[:, None] * N
     last = offset + (N - 1)  # each start's last flat index
+    pick = rows * T  # + the best candidate: its row in the (S T, N) candidates' distances
     idx = np.empty((S, K), dtype=np.intp)  # the chosen rows of Z
     idx[:, 0] = rng.integers(N, size=S)
     # all the uniform draws at once: the same stream, in the same order, as one draw per centre
     u = rng.random((K - 1, S, T))
-    d2 = A[idx[:, 0]] @ B  # (S, N)
+    d2 = At.take(idx[:, 0], axis=1).T @ B  # (S, N)
     np.maximum(d2, 0.0, out=d2)  # rounding: the squared distance of a point to itself
     lo = np.zeros((S, 1))
     for k in range(1, K):
-        cum = np.cumsum(d2)  # (S N,): start s's weights are cum[sN : (s+1)N] − cum[sN − 1]
+        cum = d2.cumsum()  # (S N,): start s's weights are cum[sN : (s+1)N] − cum[sN − 1]
         hi = cum[N - 1 :: N, None]
         lo[1:] = hi[:-1]
         pot = hi - lo
-        if pot.min() <= 0.0:
+        if min(pot.ravel().tolist()) <= 0.0:  # (S numbers)
             raise DataError(f"X has {k} distinct rows, fewer than n_components={K}")
-        cand = np.searchsorted(cum, u[k - 1] * pot + lo, side="right")
+        cand = cum.searchsorted(u[k - 1] * pot + lo, side="right")
         np.minimum(cand, last, out=cand)  # a draw that rounds up to the end of its start
         cand -= offset  # (S, T) rows of Z
-        d2_cand = (A[cand.ravel()] @ B).reshape(S, T, N)
-        np.minimum(d2_cand, d2[:, None, :], out=d2_cand)
-        best = np.argmin(d2_cand.sum(axis=2), axis=1)
-        idx[:, k] = cand[rows, best]
-        d2 = d2_cand[rows, best]
+        cand = cand.ravel()
+        d2_cand = At.take(cand, axis=1).T @ B  # (S T, N)
+        d2_3 = d2_cand.reshape(S, T, N)
+        np.minimum(d2_3, d2[:, None, :], out=d2_3)
+        best = np.add.reduce(d2_3, 2).argmin(1) + pick
+        idx[:, k] = cand.take(best)
+        d2 = d2_cand.take(best, axis=0)
         np.maximum(d2, 0.0, out=d2)
     return Z[idx]
 
@@ -488,8 +492,18 @@ def _lloyd(
     the assignment is the indicator d2 == min_k d2 (a fast reduction, where argmin over a short
     axis is slow in numpy), written straight into a float array: the one-hot matrix whose
     product with [z, 1] gives the centroid sums and the counts. A tie (a point equidistant to
-    two centres) would count twice, which the counts show; it is then resolved by argmin.
+    two centres) would count twice, which the counts' total shows; it is then resolved by
+    argmin. An empty cluster needs no check of its own: its centre comes out as 0/0 = NaN, and
+    so does its start's shift (numpy's warnings are off for it), which then takes the repair.
     """
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return _lloyd_batch(Z, centres, thresh, B)
+
+
+def _lloyd_batch(
+    Z: FloatArray, centres: FloatArray, thresh: float, B: FloatArray | None
+) -> tuple[FloatArray, FloatArray]:
+    """:func:`_lloyd`, under its error state."""
     S, K, D = centres.shape
     N = Z.shape[0]
     if B is None:
@@ -511,6 +525,14 @@ def _lloyd(
     near_buf = np.empty((S, 1, N))
     run = np.arange(S)  # the starts still iterating
     R = 0
+    # the loop's functions as locals, called with positional arguments (cheaper for numpy)
+    matmul, divide, equal, min_reduce, add_reduce = (
+        np.matmul,
+        np.divide,
+        np.equal,
+        np.minimum.reduce,
+        np.add.reduce,
+    )
     for _ in range(_LLOYD_MAX_ITER):
         if run.size != R:
             R = run.size
@@ -522,28 +544,33 @@ def _lloyd(
             c, cnt, c2 = G[:, :D], G[:, D:], G[:, D]
             other = aug_buf[: R * K]
             c_o, cnt_o, c2_o = other[:, :D], other[:, D:], other[:, D]
-        np.matmul(aug, Zm, out=d2)  # ‖c‖² − 2 c·z
-        np.minimum.reduce(d2_3, axis=1, keepdims=True, out=nearest)
-        np.equal(d2_3, nearest, out=onehot_3)
-        np.matmul(onehot, Z1, out=G)  # centroid sums, then counts
+        matmul(aug, Zm, d2)  # ‖c‖² − 2 c·z
+        min_reduce(d2_3, 1, None, nearest, True)
+        equal(d2_3, nearest, onehot_3)
+        matmul(onehot, Z1, G)  # centroid sums, then counts
         fixed = True  # the assignment is onehot (no tie to break, no cluster to refill)
-        if np.minimum.reduce(cnt, axis=None) == 0.0 or np.add.reduce(cnt, axis=None) != n_points:
-            G[...] = _repair(d2_3, Z1, B[D + 1], aug)
-            fixed = False
-        np.divide(c, cnt, out=c)  # the new centres
-        step = c - aug[:, :D]
-        if R == 1:  # the usual end: one slow start left; a dot product is a third of einsum's cost
-            shift = [float(np.vdot(step, step))]
-        else:
-            # per start Σ_kd step², as R dot products (a batched product beats einsum here)
-            shift = np.matmul(step.reshape(R, 1, K * D), step.reshape(R, K * D, 1)).ravel().tolist()
+        for attempt in range(2):
+            if attempt or add_reduce(cnt, None) != n_points:  # a tie, or (below) empty
+                G[...] = _repair(d2_3, Z1, B[D + 1], aug)
+                fixed = False
+            divide(c, cnt, c)  # the new centres (an empty cluster's: 0/0 = NaN)
+            step = c - c_o  # c_o: the current centres, aug[:, :D]
+            if R == 1:  # the usual end: one slow start left; a dot product is cheaper than einsum
+                shift = [float(np.vdot(step, step))]
+            else:
+                # per start Σ_kd step², as R dot products (a batched product beats einsum here)
+                shift = matmul(step.reshape(R, 1, K * D), step.reshape(R, K * D, 1))
+                shift = shift.ravel().tolist()
+            total_shift = sum(shift)
+            if total_shift == total_shift or not fixed:  # no NaN: no empty cluster
+                break
         np.einsum("md,md->m", c, c, out=c2)
-        done = [sh <= thresh for sh in shift]
-        if not any(done):
+        if min(shift) > thresh:
             # the new centres become the current ones; the views move to the other buffer
             aug, aug_buf, G_buf = G, G_buf, aug_buf
             G, c, cnt, c2, other, c_o, cnt_o, c2_o = other, c_o, cnt_o, c2_o, G, c, cnt, c2
             continue
+        done = [sh <= thresh for sh in shift]
         G3 = G.reshape(R, K, D + 1)
         for r in np.flatnonzero(done):
             s = int(run[r])
@@ -566,13 +593,13 @@ def _lloyd(
         again += run.tolist()
     if again:  # the assignment to the final centres (scikit-learn's last E-step)
         d2 = (final[again].reshape(-1, D + 1) @ Zm).reshape(-1, K, N)
-        nearest = d2.min(axis=1)
-        oh = np.equal(d2, nearest[:, None, :]).astype(np.float64)
-        if oh.sum() != d2.shape[0] * N:  # a tie: argmin decides
+        nearest = np.minimum.reduce(d2, axis=1, keepdims=True)
+        oh = np.equal(d2, nearest).astype(np.float64)
+        if np.add.reduce(oh, axis=None) != d2.shape[0] * N:  # a tie: argmin decides
             oh = _one_hot(np.argmin(d2, axis=1), K)
         onehot_out[again] = oh
-        inertia[again] = np.sum(nearest, axis=1)
-    inertia += np.sum(B[D + 1])
+        inertia[again] = np.add.reduce(nearest, axis=2)[:, 0]
+    inertia += np.add.reduce(B[D + 1])
     return onehot_out, inertia
 
 
@@ -648,29 +675,32 @@ def _initial_assignment(
     return _one_hot(np.argmin(d2, axis=0)[None, :], K)[0]
 
 
-_SEEDED = threading.local()  # per thread: one PCG64 and the states of the seeds it has seen
+_SEEDED = threading.local()  # per thread: a PCG64, its Generator, the states of the seeds seen
 
 
 def _generator(seed: int | np.random.Generator) -> np.random.Generator:
     """``np.random.default_rng(seed)``: the same stream, without re-seeding for a known seed.
 
     Seeding a PCG64 hashes the seed (SeedSequence), ~7 µs, more than a small fit's Lloyd
-    iteration; restoring a state is ~1 µs. The generator shares its thread's bit generator,
-    so it is only for use inside one call (the next call in the same thread resets it).
+    iteration; restoring a state is ~1 µs. The generator is its thread's one, on its thread's
+    bit generator (a Generator keeps no state of its own: the bit generator's state, restored
+    here in full, is the stream), so it is only for use inside one call (the next call in the
+    same thread resets it).
     """
     if type(seed) is not int or seed < 0:
         return np.random.default_rng(seed)
     cache = getattr(_SEEDED, "cache", None)
     if cache is None:
-        cache = _SEEDED.cache = (np.random.PCG64(0), {})
-    bit_gen, states = cache
+        bit_gen = np.random.PCG64(0)
+        cache = _SEEDED.cache = (bit_gen, np.random.Generator(bit_gen), {})
+    bit_gen, gen, states = cache
     state = states.get(seed)
     if state is None:
         if len(states) >= 64:
             states.clear()
         state = states[seed] = np.random.PCG64(seed).state
     bit_gen.state = state
-    return np.random.Generator(bit_gen)
+    return gen
 
 
 # ---------------------------------------------------------------------- EM
@@ -695,13 +725,16 @@ def _monomial_tables(D: int) -> tuple[NDArray[np.intp], NDArray[np.intp], FloatA
 
 
 @functools.lru_cache(maxsize=32)
-def _augmented_tables(D: int) -> tuple[NDArray[np.intp], FloatArray, FloatArray]:
+def _augmented_tables(
+    D: int,
+) -> tuple[NDArray[np.intp], FloatArray, FloatArray, NDArray[np.intp]]:
     """Tables of :meth:`_Features.prepare` for D dimensions, built once per D (read-only).
 
     ``pos``: for each feature [z_i z_j (i ≤ j), z_i, 1] its position in the flattened
     (D + 1) × (D + 1) matrix M⁻¹ (u = [1; z], so z_i z_j ↔ (i + 1, j + 1), z_j ↔ (0, j + 1),
     1 ↔ (0, 0)); ``coef``: −½ for the squares and the constant, −1 for the cross terms (the
-    upper triangle stands for both); ``signs``: [1, −1 (D times), 1].
+    upper triangle stands for both); ``signs``: [1, −1 (D times), 1]; ``aug``: the inverse
+    gather, for each entry of the flattened M = E[u uᵀ] its feature's position.
     """
     iu, ju = np.triu_indices(D)
     n_q = iu.size
@@ -710,7 +743,11 @@ def _augmented_tables(D: int) -> tuple[NDArray[np.intp], FloatArray, FloatArray]
     coef = np.where(np.concatenate([iu == ju, np.zeros(D, dtype=bool), [True]]), -0.5, -1.0)
     signs = np.concatenate([[1.0], -np.ones(D), [1.0]])
     assert pos.shape == (n_q + E,)
-    out = (pos, coef, signs)
+    aug = np.empty(E * E, dtype=np.intp)
+    aug[pos] = np.arange(n_q + E)  # the upper triangle and the first row
+    aug[(ju + 1) * E + iu + 1] = np.arange(n_q)  # the lower triangle
+    aug[np.arange(1, E) * E] = np.arange(n_q, n_q + D)  # the first column
+    out = (pos, coef, signs, aug)
     for t in out:
         t.setflags(write=False)
     return out
@@ -730,15 +767,18 @@ class _Features:
     [zᵀ; 1; ‖z‖²] (:func:`_kmeans_data`), ``kmeans``, at no cost.
     """
 
-    def __init__(self, Z: FloatArray) -> None:
-        N, D = Z.shape
+    def __init__(self, Z: FloatArray | None, *, buf: FloatArray | None = None) -> None:
+        """From the (N, D) data ``Z``, or from ``buf``, a :meth:`buffer` whose z rows hold it."""
+        if buf is None:
+            assert Z is not None
+            buf = self.buffer(*Z.shape)
+            buf[-Z.shape[1] - 2 : -2] = Z.T  # first: the products then read contiguous rows
+        D = (math.isqrt(8 * buf.shape[0] - 7) - 3) // 2  # buf has (D² + 3D + 4) / 2 rows
         self.D = D
         self.upper, self.sym, self.quad = _monomial_tables(D)
         n_q = self.upper.size
         self.n_q = n_q
-        buf = np.empty((n_q + D + 2, N))
         z = buf[n_q : n_q + D]
-        z[...] = Z.T  # first, so that the products read contiguous rows (twice as fast)
         row = 0
         for i in range(D):
             np.multiply(z[i:], z[i], out=buf[row : row + D - i])
@@ -749,6 +789,11 @@ class _Features:
         self.Q = self.Qt.T
         self.kmeans = buf[n_q:]
         self.const = -0.5 * D * _LOG_2PI
+
+    @staticmethod
+    def buffer(N: int, D: int) -> FloatArray:
+        """An empty feature buffer for N samples of D columns: rows [−D − 2 : −2] take zᵀ."""
+        return np.empty((D * (D + 1) // 2 + D + 2, N))
 
     def prepare(self, K: int, reg_z: FloatArray) -> None:
         """Tables and work buffers for EM with K components, ``reg_z`` added to each variance.
@@ -764,35 +809,49 @@ class _Features:
 
             uᵀ M⁻¹ u = (z − μ)ᵀ P (z − μ) + 1,
 
-        and log|M| = log|Σ|. So one iteration is about thirty whole-array calls whatever K and D
-        are, with no per-component work: the moments' product and gather, one Cholesky
-        factorisation, one inverse and one product of the (K, D + 1, D + 1) stack of L_M, one
-        gather of the coefficients, one product with the features for all log-densities, and
-        the log-sum-exp. Σ is formed explicitly (E[zzᵀ] − μμᵀ) and factorised, rather than M:
-        LAPACK's Schur complement inside a factorisation of M rounds differently from the
-        covariance the model reports, which costs ~1e-10 nats in the log-likelihood of a
-        nearly singular component (and EM's monotone likelihood with it).
+        and log|M| = log|Σ|. So one iteration is about twenty-five whole-array calls whatever K
+        and D are, with no per-component work: the moments' product and one gather straight into
+        the (K, D + 1, D + 1) stack of M (reg added), one Cholesky factorisation of M (which is
+        L_M: its first column is [1; μ] exactly, its Schur complement Σ = E[zzᵀ] + reg − μμᵀ is
+        formed inside LAPACK), one inverse and one product of L_M, one gather of the
+        coefficients, one product with the features for all log-densities, and the log-sum-exp.
+        Σ itself is formed only for the model (:meth:`covariances`). Factorising M rather than a
+        Σ formed in numpy saves four whole-array calls an iteration (the outer product, its
+        subtraction, the two copies into L_M: ~2.5 µs at K = 3, D = 2) and changes only the
+        rounding of the Schur complement: on the 72 data sets of
+        ``studio.bench.learn.em_family_cases`` every fit takes the same iterations as with the
+        explicit Σ and ends within 1e-12 nats/sample; at reg = 0 on nearly singular components
+        both forms deviate from exact monotonicity at the same rounding level (docs/learning.md,
+        round 4). Should the factorisation of M fail, Σ is formed and factorised with
+        :func:`_cholesky`'s jitter.
         """
         D = self.D
         E = D + 1
         N = self.Qt.shape[1]
         F = self.n_q + E
-        self.pos, self.coef, self.signs = _augmented_tables(D)
+        self.pos, self.coef, self.signs, self.aug_pos = _augmented_tables(D)
         self.reg_z = reg_z
-        self.reg_mat = np.diag(reg_z)
         self.N = N
         self.mom = np.empty((K, F))
         self.momn = np.empty((K, F))
-        self.outer = np.empty((K, D, D))
         self.W = np.empty((K, F))
-        self.Minv = np.empty((K, E, E))
-        self.L_aug = np.zeros((K, E, E))
-        self.L_aug[:, 0, 0] = 1.0
-        self.L_diag = self.L_aug.reshape(K, E * E)[:, :: E + 1]  # [1, diag L]
+        self.Minv_flat = np.empty((K, E * E))
+        self.Minv = self.Minv_flat.reshape(K, E, E)
+        self.KE = (K, E)
+        self.M_flat = np.empty((K, E * E))  # the augmented moments M, rows flattened
+        self.M = self.M_flat.reshape(K, E, E)
+        self.reg_aug = np.zeros(E * E)  # diag(0, reg_z), flattened
+        self.reg_aug[E + 1 :: E + 1] = reg_z
+        self.jittered: FloatArray | None = None  # Σ as jittered by the last E-step, if it was
+        # fixed views into the buffers (an iteration then slices nothing)
+        self.Nk, self.Nk_col = self.mom[:, -1], self.mom[:, -1:]
+        self.means = self.momn[:, self.n_q : -1]
+        self.W_last = self.W[:, -1]
         # [log N_k, log L_ii (i = 1..D), ½ − ½D log 2π − log N] · [1, −1, …, −1, 1] is the
         # constant of log π_k N(z; μ_k, Σ_k) beyond −½((z − μ)ᵀP(z − μ)); ½ undoes uᵀM⁻¹u's 1
         self.logd = np.empty((K, E + 1))
         self.logd[:, E] = 0.5 + self.const - math.log(N)
+        self.logd_head, self.logd_0 = self.logd[:, :E], self.logd[:, 0]
         self.a = np.empty((K, N))
         # the points' largest log-density m_n and log Σ_k exp(a_kn − m_n), as the rows of one
         # array: the log-likelihood, their total sum, is then one reduction
@@ -803,51 +862,64 @@ class _Features:
     def moments(
         self, resp: FloatArray, point_ll: Callable[[], FloatArray] | None
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """M-step into :meth:`prepare`'s buffers: ``(N_k (K,), μ (K, D), Σ (K, D, D))``.
+        """M-step into :meth:`prepare`'s buffers: ``(N_k (K,), μ (K, D), M (K, D + 1, D + 1))``.
 
-        Σ_k = E_k[zzᵀ] − μ_kμ_kᵀ + diag(reg_z). An empty component (total responsibility below
-        ``_EMPTY`` points) takes :meth:`m_step`'s restart (``point_ll`` gives the points'
-        log-likelihoods); N_k are then rescaled to sum to N, so that N_k / N are the priors.
-        The arrays are overwritten by the next call.
+        M_k = [[1, μ_kᵀ], [μ_k, E_k[zzᵀ] + diag(reg_z)]] holds the covariance
+        Σ_k = E_k[zzᵀ] − μ_kμ_kᵀ + diag(reg_z) as its Schur complement (:meth:`prepare`,
+        :meth:`covariances`). An empty component (total responsibility below ``_EMPTY`` points)
+        takes :meth:`m_step`'s restart (``point_ll`` gives the points' log-likelihoods); N_k are
+        then rescaled to sum to N, so that N_k / N are the priors. The arrays are overwritten by
+        the next call.
         """
-        K = resp.shape[0]
-        D = self.D
-        mom = np.matmul(resp, self.Q, out=self.mom)  # (K, F): Σ γ z_i z_j, Σ γ z_i, Σ γ
-        Nk = mom[:, -1]
-        if np.minimum.reduce(Nk) < _EMPTY:
+        mom = np.matmul(resp, self.Q, self.mom)  # (K, F): Σ γ z_i z_j, Σ γ z_i, Σ γ
+        Nk = self.Nk
+        if min(Nk.tolist()) < _EMPTY:  # (K numbers: a Python min is cheaper than a reduction)
             assert point_ll is not None  # the first M-step is a hard assignment of all K
             priors, means, covs = self.m_step(resp, self.reg_z, point_ll())
-            return priors * self.N, means, covs
-        momn = np.divide(mom, Nk[:, None], out=self.momn)
-        means = momn[:, self.n_q : -1]
-        covs = np.take(momn, self.sym, axis=1, mode="clip").reshape(K, D, D)  # E[z zᵀ]
-        covs -= np.multiply(means[:, :, None], means[:, None, :], out=self.outer)
-        covs += self.reg_mat
-        return Nk, means, covs
+            M = self.M
+            M[:, 0, 0] = 1.0
+            M[:, 0, 1:] = M[:, 1:, 0] = means
+            np.add(covs, means[:, :, None] * means[:, None, :], out=M[:, 1:, 1:])
+            return priors * self.N, means, M
+        # (positional arguments throughout the loop: numpy parses keywords at some cost)
+        momn = np.divide(mom, self.Nk_col, self.momn)
+        M_flat = np.take(momn, self.aug_pos, 1, self.M_flat, "clip")  # M[0, 0] = N_k/N_k = 1
+        np.add(M_flat, self.reg_aug, M_flat)
+        return Nk, self.means, self.M
 
-    def e_step(
-        self, Nk: FloatArray, means: FloatArray, covs: FloatArray
-    ) -> tuple[FloatArray, FloatArray]:
-        """log π_k + log N(z_n; μ_k, Σ_k), shape (K, N), and the Σ used (:func:`_cholesky`).
+    def covariances(self, means: FloatArray, M: FloatArray) -> FloatArray:
+        """Σ_k = M_k[1:, 1:] − μ_kμ_kᵀ (reg included), or the jittered Σ the last E-step used."""
+        if self.jittered is not None:
+            return self.jittered
+        return M[:, 1:, 1:] - means[:, :, None] * means[:, None, :]
+
+    def e_step(self, Nk: FloatArray, M: FloatArray) -> FloatArray:
+        """log π_k + log N(z_n; μ_k, Σ_k), shape (K, N), from :meth:`moments`' M (K, E, E).
 
         ``Nk`` are the components' weights in points (π_k = N_k / N). The result is a buffer
-        overwritten by the next call.
+        overwritten by the next call. If M does not factorise, Σ is formed and factorised with
+        :func:`_cholesky`'s growing jitter; the Σ so used is kept in ``jittered`` (else None).
         """
-        K = means.shape[0]
-        E = self.D + 1
-        L, covs = _cholesky(covs)
-        L_aug = self.L_aug
-        L_aug[:, 1:, 0] = means
-        L_aug[:, 1:, 1:] = L
+        K, E = self.KE
+        self.jittered = None
+        try:
+            L_aug = np.linalg.cholesky(M)  # [[1, 0], [μ, L]]
+        except np.linalg.LinAlgError:
+            means = M[:, 1:, 0]
+            self.jittered = self.covariances(means, M)
+            L, self.jittered = _cholesky(self.jittered)
+            L_aug = np.zeros_like(M)
+            L_aug[:, 0, 0] = 1.0
+            L_aug[:, 1:, 0] = means
+            L_aug[:, 1:, 1:] = L
         Linv = np.linalg.inv(L_aug)  # lower triangular
-        Minv = np.matmul(Linv.transpose(0, 2, 1), Linv, out=self.Minv)
-        W = np.take(Minv.reshape(K, E * E), self.pos, axis=1, out=self.W, mode="clip")
-        W *= self.coef
-        logd = self.logd
-        np.log(self.L_diag, out=logd[:, :E])
-        np.log(Nk, out=logd[:, 0])
-        W[:, -1] += logd @ self.signs
-        return np.matmul(W, self.Qt, out=self.a), covs
+        np.matmul(Linv.transpose(0, 2, 1), Linv, self.Minv)
+        W = np.take(self.Minv_flat, self.pos, 1, self.W, "clip")
+        np.multiply(W, self.coef, W)
+        np.log(L_aug.reshape(K, E * E)[:, :: E + 1], self.logd_head)  # [1, diag L]
+        np.log(Nk, self.logd_0)
+        np.add(self.W_last, np.matmul(self.logd, self.signs), self.W_last)
+        return np.matmul(W, self.Qt, self.a)
 
     def m_step(
         self, resp: FloatArray, reg_z: FloatArray, point_ll: FloatArray | None
@@ -953,8 +1025,21 @@ def fit_gmm(
     log-likelihood may dip at that iteration; the history shows it). Exact duplicates are fine:
     a component sitting on one repeated point keeps variance ``reg`` (or the floor).
     """
-    X = as_matrix(X)
+    checked = not (type(X) is np.ndarray and X.dtype == np.float64 and X.ndim == 2 and X.size)
+    if checked:  # anything but a plain float64 matrix: converted and checked in full now
+        X = as_matrix(X)
     N, D = X.shape
+    # columns as contiguous rows (D, N), standardised in place in the features' buffer: the
+    # reductions over the samples are then pairwise sums along memory (an axis-0 reduction of
+    # a narrow (N, D) array runs D elements at a time)
+    buf = _Features.buffer(N, D)
+    Zt = buf[-D - 2 : -2]
+    Zt[...] = X.T
+    with np.errstate(invalid="ignore"):  # (+inf and −inf in one column: NaN, refused below)
+        centre = np.add.reduce(Zt, axis=1) / N  # X.mean(axis=0), without its Python layers
+    centre_l = centre.tolist()
+    if not checked and not all(map(math.isfinite, centre_l)):  # a NaN or an inf shows here
+        as_matrix(X)  # raises, naming it (else the sums overflowed and the fit goes on as ever)
     if isinstance(n_components, bool) or not isinstance(n_components, int | np.integer):
         raise ConfigError(f"n_components must be an integer, got {n_components!r}")
     K = int(n_components)
@@ -973,24 +1058,25 @@ def fit_gmm(
     if K > N:
         raise DataError(f"X has {N} rows, fewer than n_components={K}")
 
-    # columns as contiguous rows (D, N): the reductions over the samples are then pairwise sums
-    # along memory (an axis-0 reduction of a narrow (N, D) array runs D elements at a time)
-    Zt = X.T.copy()
-    centre = np.add.reduce(Zt, axis=1) / N  # X.mean(axis=0), without its Python layers
     Zt -= centre[:, None]
-    raw_sd = np.sqrt(np.einsum("dn,dn->d", Zt, Zt) / N)
+    ss = np.einsum("dn,dn->d", Zt, Zt)
+    # the per-column scalars in Python (D numbers: numpy's per-call cost would be most of it)
+    raw_sd = [math.sqrt(v / N) for v in ss.tolist()]
     # a column is constant when its spread is at rounding level (the std of n equal floats
     # is not always exactly 0); it is left unscaled, so its variance floor is absolute
-    sd = np.where(raw_sd > 1e-12 * np.abs(centre) + 1e-300, raw_sd, 1.0)
+    sd_l = [
+        r if r > 1e-12 * abs(c) + 1e-300 else 1.0 for r, c in zip(raw_sd, centre_l, strict=True)
+    ]
+    sd = np.array(sd_l)
     Zt /= sd[:, None]
     Z = Zt.T  # (N, D), a view
-    reg_z = np.maximum(reg / sd**2, _VAR_FLOOR)
-    log_sd = float(np.sum(np.log(sd)))
+    reg_z = np.array([max(reg / (v * v), _VAR_FLOOR) for v in sd_l])
+    log_sd = math.fsum(math.log(v) for v in sd_l)
     rng = _generator(seed)
 
-    feats = _Features(Z)
-    ratio = raw_sd / sd  # 1, but for the constant columns
-    var_z = float(ratio @ ratio) / D  # the mean column variance of Z
+    feats = _Features(None, buf=buf)
+    # the mean column variance of Z: 1, but for the constant columns
+    var_z = math.fsum((r / v) ** 2 for r, v in zip(raw_sd, sd_l, strict=True)) / D
     resp = _initial_assignment(Z, K, rng, init, n_init, var_z, feats.kmeans)
     feats.prepare(K, reg_z)
     a, m, total, log_total, m_lt = feats.a, feats.m, feats.total, feats.log_total, feats.m_lt
@@ -998,37 +1084,42 @@ def fit_gmm(
     def point_ll() -> FloatArray:  # log p(z_n) at the last E-step (for an empty component)
         return log_total + m
 
-    Nk, means, covs = feats.moments(resp, None)  # the hard assignment's moments
+    Nk, means, M = feats.moments(resp, None)  # the hard assignment's moments
 
     history: list[float] = []
     converged = False
     n_iter = 0
+    ll = math.nan
+    e_step, moments = feats.e_step, feats.moments
+    max_reduce, add_reduce = np.maximum.reduce, np.add.reduce
     while True:
         if cancel is not None and cancel():
             raise RunCancelled(f"learning cancelled after {n_iter} EM iterations (K = {K})")
-        _, covs = feats.e_step(Nk, means, covs)
+        e_step(Nk, M)
         # max-subtracted log-sum-exp in place, exp(a − m) becoming the responsibilities
-        np.maximum.reduce(a, axis=0, out=m)
-        a -= m
+        max_reduce(a, 0, None, m)
+        np.subtract(a, m, a)
         # floor the exponent: exp of a value below ≈ −708 gives a subnormal or 0 and takes
         # numpy's slow path (10–20× slower); e^−600 ≈ 1e-261 next to the point's largest term,
         # 1, changes no sum in float64, and stays normal in the M-step's products
         np.maximum(a, _EXP_FLOOR, out=a)
-        np.exp(a, out=a)
-        np.add.reduce(a, axis=0, out=total)
-        np.log(total, out=log_total)
-        history.append(float(np.add.reduce(m_lt, axis=None)) / N - log_sd)  # Σ_n (m_n + lse_n)
-        if len(history) >= 2 and abs(history[-1] - history[-2]) < tol:
+        np.exp(a, a)
+        add_reduce(a, 0, None, total)
+        np.log(total, log_total)
+        ll_prev, ll = ll, float(add_reduce(m_lt, None)) / N - log_sd  # Σ_n (m_n + lse_n)
+        history.append(ll)
+        if abs(ll - ll_prev) < tol:  # (never true for the first: ll_prev is NaN)
             converged = True
             break
         if n_iter >= max_iter:
             break
-        a /= total
-        Nk, means, covs = feats.moments(a, point_ll)
+        np.divide(a, total, a)
+        Nk, means, M = moments(a, point_ll)
         n_iter += 1
+    covs = feats.covariances(means, M)
 
     priors = Nk / N
-    order = np.argsort(means[:, 0] * sd[0] + centre[0], kind="stable")
+    order = np.argsort(means[:, 0], kind="stable")  # sd[0] > 0: the order in the caller's units
     return GaussianMixture._from_fit(
         priors[order],
         means[order] * sd + centre,

@@ -379,15 +379,16 @@ def test_augmented_e_step_is_the_direct_log_density() -> None:
     reg = np.full(3, 1e-6)
     f = _Features(Z)
     f.prepare(4, reg)
-    Nk, means, covs = f.moments(resp, None)
+    Nk, means, M = f.moments(resp, None)
+    covs = f.covariances(means, M)
     np.testing.assert_allclose(Nk, resp.sum(axis=1), rtol=1e-13)
     np.testing.assert_allclose(means, resp @ Z / Nk[:, None], rtol=1e-12, atol=1e-14)
     d = Z[None] - means[:, None]
     direct = np.einsum("kn,kni,knj->kij", resp, d, d) / Nk[:, None, None] + np.diag(reg)
     np.testing.assert_allclose(covs, direct, rtol=1e-9, atol=1e-13)
     assert np.linalg.cond(covs[0]) > 1e6
-    a, used = f.e_step(Nk, means, covs)
-    assert used is covs  # no jitter needed
+    a = f.e_step(Nk, M)
+    assert f.jittered is None  # no jitter needed
     model = GaussianMixture(priors=Nk / 300, means=means, covariances=covs)
     direct = model._weighted_log_densities(Z).T
     # the expanded quadratic form rounds at ~eps × cond(Σ) relative to the term itself (a far
@@ -407,10 +408,10 @@ def test_an_empty_component_in_the_loop_is_restarted_with_weights_summing_to_n()
     resp[0, :25] = 1.0
     resp[1, 25:] = 1.0  # component 2 owns nothing
     ll = rng.standard_normal(50)
-    Nk, means, covs = f.moments(resp, lambda: ll)
+    Nk, means, M = f.moments(resp, lambda: ll)
     np.testing.assert_allclose(means[2], Z[np.argmin(ll)])
     assert Nk.sum() == pytest.approx(50.0) and Nk[2] > 0
-    a, _ = f.e_step(Nk, means, covs)
+    a = f.e_step(Nk, M)
     assert np.all(np.isfinite(a))
 
 
@@ -422,3 +423,70 @@ def test_an_integer_seed_is_the_default_rng_stream() -> None:
         b = fit_gmm(X, 3, seed=np.random.default_rng(seed))
         np.testing.assert_array_equal(a.means, b.means)
         np.testing.assert_array_equal(a.log_likelihood_history, b.log_likelihood_history)
+
+
+def test_e_step_falls_back_on_a_jittered_covariance_when_m_does_not_factorise() -> None:
+    """The E-step factorises the augmented moments M = [[1, μᵀ], [μ, Σ + μμᵀ]] itself; when M
+    does not factorise (a Schur complement Σ that is not positive definite), Σ is formed,
+    jittered until it factorises and used, and :meth:`covariances` reports that Σ."""
+    from studio.learn.gmm import _Features
+
+    rng = np.random.default_rng(8)
+    Z = rng.standard_normal((200, 2))
+    Z -= Z.mean(axis=0)
+    Z /= Z.std(axis=0)
+    f = _Features(Z)
+    f.prepare(2, np.zeros(2))
+    resp = rng.random((2, 200))
+    resp /= resp.sum(axis=0)
+    Nk, means, M = f.moments(resp, None)
+    good = f.covariances(means, M).copy()
+    bad = np.diag([1.0, -1e-7])  # component 1: a negative variance, so M[1] has no factor
+    M[1, 1:, 1:] = bad + np.outer(means[1], means[1])
+    with pytest.raises(np.linalg.LinAlgError):
+        np.linalg.cholesky(M)
+    a = f.e_step(Nk, M)
+    used = f.jittered
+    assert used is not None and f.covariances(means, M) is used
+    np.linalg.cholesky(used)  # positive definite now
+    np.testing.assert_allclose(used[0], good[0], rtol=1e-12)  # the other component as it was
+    assert np.abs(used[1] - bad).max() < 1e-5  # a small jitter on the diagonal
+    model = GaussianMixture(priors=Nk / 200, means=means, covariances=used)
+    direct = model._weighted_log_densities(Z).T
+    err = np.abs(a - direct) / np.maximum(1.0, np.abs(direct))
+    assert np.all(np.isfinite(a)) and err.max() < 1e-8
+
+
+def test_a_float64_matrix_is_checked_as_any_input() -> None:
+    """A float64 matrix skips the conversion (it is copied straight into the features), not
+    the checks: NaN and infinities (also +inf and −inf in one column) are refused first, as
+    for any other input, before the parameters are looked at."""
+    X = np.random.default_rng(1).standard_normal((40, 3))
+    for bad in ([(3, 1, np.nan)], [(0, 0, np.inf)], [(2, 2, np.inf), (5, 2, -np.inf)]):
+        Y = X.copy()
+        for i, j, v in bad:
+            Y[i, j] = v
+        for data in (Y, Y.tolist(), Y[:, ::-1]):
+            with pytest.raises(DataError, match="NaN or infinite"):
+                fit_gmm(data, 0)  # the data's error, not n_components'
+    strided = np.asfortranarray(X)[::2]
+    a, b = fit_gmm(strided, 2, seed=3), fit_gmm(strided.tolist(), 2, seed=3)
+    np.testing.assert_array_equal(a.means, b.means)
+    np.testing.assert_array_equal(a.log_likelihood_history, b.log_likelihood_history)
+
+
+def test_em_factorises_the_augmented_moments_not_a_formed_covariance(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Each E-step factorises M = E[uuᵀ] itself (one LAPACK call gives L_M); the covariance is
+    formed (and factorised by ``_cholesky``) only when M does not factorise, and once for the
+    model: no iteration pays for forming Σ in numpy."""
+    import studio.learn.gmm as gmm
+
+    calls: list[int] = []
+    real = gmm._cholesky
+    monkeypatch.setattr(gmm, "_cholesky", lambda c: calls.append(1) or real(c))
+    X, _, _ = _two_blobs(300, seed=2)
+    m = fit_gmm(X, 3, seed=0)
+    assert m.n_iter > 3 and calls == []
+    assert m.log_likelihood(X) == pytest.approx(m.log_likelihood_history[-1], abs=1e-12)

@@ -14,7 +14,7 @@
 // move the camera.
 //
 // 2. No multisample antialiasing where WebGL is rendered in software (SwiftShader, llvmpipe: a
-// machine or a virtual machine without a GPU). There the 4× samples cost about 17 ms of a 26 ms
+// machine or a virtual machine without a GPU). There the 4× samples cost about 17 ms of a 43 ms
 // frame (docs/ui.md, "Measured"), and every scene update waits for a frame or two. The 3D view's
 // WebGL context is made without them; edges look jagged. The page's address decides otherwise:
 // `?antialias=on` keeps them, `?antialias=off` drops them on any renderer. The choice and the

@@ -316,37 +316,28 @@ def run(*, quick: bool = False) -> list[BenchRow]:
 
                 # The same K drags at full resolution: viser lowers the canvas's pixel ratio
                 # (to 0.75 at least) when frames come slowly, which the rows above may have
-                # had; its `fixedDpr` setting holds it at 1.
-                b.open_studio(page, svc.url.rstrip("/") + "/?fixedDpr=1")
-                page.evaluate(_INSTRUMENT)
-                b.tab(page, "Learn")
-                time.sleep(0.5)
-                samples = _drag_steps(page, studio, "GMM components", "skill.n_components", k_moves)
-                rows.append(
-                    _row(
-                        page,
-                        "GMM components, dragged, pixel ratio held at 1",
-                        samples,
-                        "as the row `GMM components, dragged`, the page opened with ?fixedDpr=1",
+                # had; its `fixedDpr` setting holds it at 1. Then with viser's own full
+                # quality as well: the context antialiased (studio_page.js leaves
+                # multisampling out in software WebGL unless asked).
+                for query, what in (
+                    ("?fixedDpr=1", "pixel ratio held at 1"),
+                    ("?fixedDpr=1&antialias=on", "pixel ratio 1 and antialiased"),
+                ):
+                    b.open_studio(page, svc.url.rstrip("/") + "/" + query)
+                    page.evaluate(_INSTRUMENT)
+                    b.tab(page, "Learn")
+                    time.sleep(0.5)
+                    samples = _drag_steps(
+                        page, studio, "GMM components", "skill.n_components", k_moves
                     )
-                )
-
-                # And with viser's own full quality: pixel ratio 1 and the context antialiased
-                # (studio_page.js leaves multisampling out in software WebGL unless asked).
-                b.open_studio(page, svc.url.rstrip("/") + "/?fixedDpr=1&antialias=on")
-                page.evaluate(_INSTRUMENT)
-                b.tab(page, "Learn")
-                time.sleep(0.5)
-                samples = _drag_steps(page, studio, "GMM components", "skill.n_components", k_moves)
-                rows.append(
-                    _row(
-                        page,
-                        "GMM components, dragged, pixel ratio 1 and antialiased",
-                        samples,
-                        "as the row `GMM components, dragged`, the page opened with "
-                        "?fixedDpr=1&antialias=on",
+                    rows.append(
+                        _row(
+                            page,
+                            f"GMM components, dragged, {what}",
+                            samples,
+                            f"as the row `GMM components, dragged`, the page opened with {query}",
+                        )
                     )
-                )
         finally:
             if svc is not None:
                 with contextlib.suppress(Exception):

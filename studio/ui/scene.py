@@ -187,13 +187,12 @@ def simplify_polylines(
     rounds as the deepest split, each a few whole-array numpy operations, instead of one
     Python iteration per kept vertex (a path, its band's two edges: 8 ms → 2 ms a redraw).
     """
-    arrays = [np.asarray(xy) for xy in lines]
-    out: list[np.ndarray | None] = [xy if len(xy) <= 2 or not tol > 0 else None for xy in arrays]
-    todo = [i for i, o in enumerate(out) if o is None]
+    out = [np.asarray(xy) for xy in lines]  # a line of one or two vertices is itself
+    todo = [i for i, xy in enumerate(out) if len(xy) > 2] if tol > 0 else []
     if not todo:
-        return [o for o in out if o is not None]
-    X = np.concatenate([arrays[i].astype(np.float64, copy=False) for i in todo])
-    sizes = np.array([len(arrays[i]) for i in todo])
+        return out
+    X = np.concatenate([out[i].astype(np.float64, copy=False) for i in todo])
+    sizes = np.array([len(out[i]) for i in todo])
     ends = np.cumsum(sizes)
     keep = np.zeros(len(X), dtype=bool)
     keep[ends - sizes] = keep[ends - 1] = True
@@ -224,8 +223,8 @@ def simplify_polylines(
         lo, hi = np.concatenate([lo[split], m]), np.concatenate([m, hi[split]])
     kept = np.split(keep, ends[:-1])
     for i, mask in zip(todo, kept, strict=True):
-        out[i] = arrays[i][mask]
-    return [o for o in out if o is not None]
+        out[i] = out[i][mask]
+    return out
 
 
 def decimate(xy: np.ndarray, max_points: int) -> np.ndarray:
@@ -468,25 +467,24 @@ class StudioScene:
                 name: sc.add_frame(f"/{name}", show_axes=False) for name in LAYERS
             }
             self._floor = sc.add_frame("/floor", show_axes=False)
-            # The floor grid is drawn as plain line segments, one pixel wide. viser's shader grid
-            # runs a fragment program over the whole floor plane; in a software-rendered browser
-            # that is a third of a frame (docs/ui.md, "Measured"). The shader grid is kept for
-            # `Shadows`: its plane is what receives the robot's shadow.
+            # The floor grid is drawn as plain line segments a pixel or two wide. viser's shader
+            # grid runs a fragment program over the whole floor plane; in a software-rendered
+            # browser that is a third of a frame (docs/ui.md, "Measured"). The shader grid is
+            # kept for `Shadows`: its plane is what receives the robot's shadow.
             self.grid = sc.add_frame("/floor/grid", show_axes=False)
-            self._grid_cells = sc.add_line_segments(
-                "/floor/grid/cells",
-                points=_grid_segments(GRID_EXTENT_M, GRID_CELL_M, sections=False),
-                colors=GRID_CELL_RGB,
-                thickness=1.5,
-                thickness_units="screen",
-            )
-            self._grid_sections = sc.add_line_segments(
-                "/floor/grid/sections",
-                points=_grid_segments(GRID_EXTENT_M, GRID_CELL_M, sections=True),
-                colors=GRID_SECTION_RGB,
-                thickness=2.0,
-                thickness_units="screen",
-            )
+            self._grid_lines = {
+                sections: sc.add_line_segments(
+                    f"/floor/grid/{name}",
+                    points=_grid_segments(GRID_EXTENT_M, GRID_CELL_M, sections=sections),
+                    colors=rgb,
+                    thickness=px,
+                    thickness_units="screen",
+                )
+                for name, sections, rgb, px in (
+                    ("cells", False, GRID_CELL_RGB, 1.5),
+                    ("sections", True, GRID_SECTION_RGB, 2.0),
+                )
+            }
             self._shadow_floor = sc.add_grid(
                 "/floor/shadow_grid",
                 width=GRID_EXTENT_M,
@@ -598,8 +596,8 @@ class StudioScene:
             extent = float(GRID_SECTION_M * math.ceil(float(extent_m) / GRID_SECTION_M))
             if extent != self._grid_extent_m:
                 self._grid_extent_m = extent
-                self._grid_cells.points = _grid_segments(extent, GRID_CELL_M, sections=False)
-                self._grid_sections.points = _grid_segments(extent, GRID_CELL_M, sections=True)
+                for sections, handle in self._grid_lines.items():
+                    handle.points = _grid_segments(extent, GRID_CELL_M, sections=sections)
                 self._shadow_floor.width = extent
                 self._shadow_floor.height = extent
 

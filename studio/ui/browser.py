@@ -218,10 +218,29 @@ def press(page: Any, label: str, key: str = "ArrowRight", times: int = 1) -> Non
         thumb.press(key)
 
 
-def choose(page: Any, label: str, option: str) -> None:
-    """Pick ``option`` in the dropdown labelled ``label``."""
-    click(control(page, label))
-    click(page.get_by_role("option", name=option, exact=True))
+def choose(page: Any, label: str, option: str, timeout: float = 30.0) -> None:
+    """Pick ``option`` in the dropdown labelled ``label``.
+
+    A forced click lands where the control is at that instant; while a panel above it folds or
+    unfolds (Mantine animates the height) the control moves and the click can miss, leaving the
+    dropdown shut (seen in CI: ``option "8x"`` never appeared). So the click is repeated until
+    the option shows, and a dropdown that did open is never clicked shut again.
+    """
+    field = control(page, label)
+    item = page.get_by_role("option", name=option, exact=True)
+    deadline = time.monotonic() + timeout
+    while True:
+        field.scroll_into_view_if_needed(timeout=5000)
+        click(field)
+        with contextlib.suppress(Exception):
+            item.first.wait_for(state="visible", timeout=3000)
+        if item.count() and item.first.is_visible():
+            break
+        if time.monotonic() > deadline:
+            raise AssertionError(f"the option {option!r} of {label!r} never showed")
+        if page.get_by_role("listbox").count():  # opened, but showing other options
+            page.keyboard.press("Escape")
+    click(item.first)
 
 
 def node_props(page: Any, name: str, prop: str) -> list[float] | None:

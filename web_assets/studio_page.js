@@ -1,7 +1,7 @@
 // LfD Studio's additions to viser's client page: `studio serve` inserts this script at the end of
 // the page it hands out (studio/serve.py, `mount_studio`), where it runs before viser's client
-// (a module script, which waits for the page to be parsed). It does two things, and nothing else
-// on the page depends on them.
+// (a module script, which waits for the page to be parsed). It does four things, and nothing
+// else on the page depends on them.
 //
 // 1. Keys pressed on a control of the panel stay in the panel. viser's camera listens on the
 // document for W/A/S/D/Q/E and the arrow keys and lets only <input>, <textarea> and <select>
@@ -18,7 +18,28 @@
 // frame (docs/ui.md, "Measured"), and every scene update waits for a frame or two. The 3D view's
 // WebGL context is made without them; edges look jagged. The page's address decides otherwise:
 // `?antialias=on` keeps them, `?antialias=off` drops them on any renderer. The choice and the
-// renderer's name are left in `window.__studioRenderer` for tests and the benchmark.
+// renderer's name (and whether it is a software one) are left in `window.__studioRenderer` for
+// tests and the benchmark.
+//
+// 3. viser's background-image quad is drawn only while it shows an image. viser draws it over
+// the whole view in every frame, and without an image (the studio never sets one) its fragment
+// program discards every pixel; a software renderer still runs that program for each pixel,
+// about 3.5 ms of a 30 ms frame in SwiftShader (docs/ui.md, "Measured"). Just before each render
+// (the scene's onBeforeRender) the quad is made visible exactly when its material's `enabled`
+// uniform is set, so `set_background_image` works as before.
+//
+// 4. In software WebGL a change keeps frames coming for 50 ms, not 250. viser draws for 250 ms
+// after every render request (its RENDER_SETTLE_MS, a window for asynchronous follow-ups), so
+// during a drag it never stops, and with two cores a frame drawn on the CPU takes it from the
+// rest: the next input waits for the frame in progress, the server's refit runs slower, the
+// update waits for a frame boundary (a Stiffness drag: 210 ms p95 with 250 ms of frames, 105
+// with 50; docs/ui.md, "Measured"). viser's `requestRender` (a field of `__viserMutable`) is
+// replaced by one that asks React Three Fiber for a frame and keeps asking, from the scene's
+// onBeforeRender, for 50 ms: the frame that applies an update and the one after it. Changes
+// made through React ask for their own frames, camera moves sustain themselves, and viser's 1 Hz
+// heartbeat catches anything late. `?settle=MS` chooses the window on any renderer
+// (`?settle=250`: viser's); with a GPU viser's own is kept. `__studioRenderer.settleMs` says
+// which (null: viser's).
 (() => {
   const CAMERA_KEYS = new Set([
     "KeyW", "KeyA", "KeyS", "KeyD", "KeyQ", "KeyE",
@@ -40,7 +61,9 @@
   const setting = new URLSearchParams(window.location.search).get("antialias");
   const SOFTWARE = /swiftshader|llvmpipe|softpipe|software rasterizer|basic render driver/i;
   const getContext = HTMLCanvasElement.prototype.getContext;
-  const info = (window.__studioRenderer = { renderer: null, antialias: null });
+  const info = (window.__studioRenderer = {
+    renderer: null, software: null, antialias: null, settleMs: null,
+  });
   const rendererName = () => {
     // Asked once, of a throwaway context (a context's attributes are fixed when it is made).
     if (info.renderer === null) {
@@ -63,11 +86,62 @@
   };
   HTMLCanvasElement.prototype.getContext = function (type, attributes) {
     if (type === "webgl2" || type === "webgl") {
-      const antialias =
-        setting === "on" || (setting !== "off" && !SOFTWARE.test(rendererName()));
+      if (info.software === null) info.software = SOFTWARE.test(rendererName());
+      const antialias = setting === "on" || (setting !== "off" && !info.software);
       if (!antialias) attributes = Object.assign({}, attributes, { antialias: false });
       if (info.antialias === null) info.antialias = antialias;
     }
     return getContext.call(this, type, attributes);
   };
+})();
+
+(() => {
+  const SOFTWARE_SETTLE_MS = 50;
+  const settingMs = Number.parseFloat(new URLSearchParams(window.location.search).get("settle"));
+  const info = window.__studioRenderer;
+  let settleMs = null; // null: viser's own window
+  let settleUntil = 0;
+  const hook = (scene, mutable) => {
+    let quad = null;
+    scene.onBeforeRender = () => {
+      const material = mutable.backgroundMaterial;
+      if (material) {
+        if (quad === null || quad.material !== material || quad.parent !== scene) {
+          quad = scene.children.find((child) => child.material === material) || null;
+        }
+        if (quad !== null) quad.visible = Boolean(material.uniforms.enabled.value);
+      }
+      if (settleMs !== null && performance.now() < settleUntil) invalidate(scene);
+    };
+    scene.onBeforeRender.__studio = true;
+  };
+  const invalidate = (scene) => {
+    const root = scene.__r3f && scene.__r3f.root;
+    if (root && root.getState) root.getState().invalidate();
+  };
+  const shorten = (scene, mutable) => {
+    const request = () => {
+      settleUntil = performance.now() + settleMs;
+      invalidate(scene);
+    };
+    request.__studio = true;
+    mutable.requestRender = request;
+  };
+  // The scene and viser's render request exist once its client has mounted; they are looked
+  // for until then, and again should the viewer remount.
+  setInterval(() => {
+    const mutable = window.__viserMutable;
+    const scene = mutable && mutable.scene;
+    if (!scene) return;
+    if (!(scene.onBeforeRender && scene.onBeforeRender.__studio)) hook(scene, mutable);
+    if (settleMs === null) {
+      if (Number.isFinite(settingMs)) settleMs = Math.max(0, settingMs);
+      else if (info.software) settleMs = SOFTWARE_SETTLE_MS;
+      info.settleMs = settleMs;
+    }
+    const request = mutable.requestRender;
+    if (settleMs !== null && typeof request === "function" && !request.__studio) {
+      shorten(scene, mutable);
+    }
+  }, 250);
 })();

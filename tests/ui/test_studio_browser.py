@@ -192,6 +192,55 @@ def test_software_webgl_draws_without_multisampling_unless_asked(
     b.open_studio(small, service.url + "?antialias=on")
     assert small.evaluate(_CONTEXT_AA) is True
     assert small.evaluate("() => window.__studioRenderer.antialias") is True
+    # the renderer is still asked (it also decides the frames kept after a change)
+    assert small.evaluate("() => window.__studioRenderer.software") is True
+    b.wait_for(lambda: small.evaluate("() => window.__studioRenderer.settleMs") == 50)
+    small.goto("about:blank")
+    page.bring_to_front()
+
+
+_BACKGROUND_QUAD = """() => {
+    const m = window.__viserMutable;
+    const quad = m.scene.children.find((c) => c.material === m.backgroundMaterial);
+    return quad ? quad.visible : null;
+}"""
+
+#: Frames drawn in the second after one render request, once the page has been quiet 0.5 s.
+_FRAMES_AFTER_ONE_REQUEST = """async () => {
+    const m = window.__viserMutable;
+    const info = m.scene.__r3f.root.getState().gl.info.render;
+    await new Promise((r) => setTimeout(r, 500));
+    const before = info.frame;
+    m.requestRender();
+    await new Promise((r) => setTimeout(r, 1000));
+    return info.frame - before;
+}"""
+
+
+def test_software_webgl_draws_only_what_shows_and_stops_drawing_soon(
+    page: Any, small: Any, service: Any
+) -> None:
+    """web_assets/studio_page.js: viser's background-image quad is drawn only with an image,
+    and in software WebGL a render request keeps frames coming for 50 ms, not viser's 250 ms
+    (?settle=MS chooses)."""
+    import numpy as np
+
+    b.wait_for(lambda: page.evaluate(_BACKGROUND_QUAD) is False)
+    scene = service.studio.scene.server.scene
+    scene.set_background_image(np.full((12, 16, 3), 90, np.uint8))
+    b.wait_for(lambda: page.evaluate(_BACKGROUND_QUAD) is True)
+    scene.set_background_image(None)
+    b.wait_for(lambda: page.evaluate(_BACKGROUND_QUAD) is False)
+
+    assert page.evaluate("() => window.__studioRenderer.settleMs") == 50
+    assert page.evaluate("() => window.__viserMutable.requestRender.__studio") is True
+    # 33 ms a frame here: 50 ms of frames and the 1 Hz heartbeat are at most 4 frames; viser's
+    # own 250 ms window draws about 8.
+    assert page.evaluate(_FRAMES_AFTER_ONE_REQUEST) <= 4
+    small.bring_to_front()  # a tab behind another draws no frames
+    b.open_studio(small, service.url + "?settle=250")
+    b.wait_for(lambda: small.evaluate("() => window.__studioRenderer.settleMs") == 250)
+    assert small.evaluate(_FRAMES_AFTER_ONE_REQUEST) >= 5
     small.goto("about:blank")
     page.bring_to_front()
 

@@ -17,7 +17,9 @@ app's WebSocket proxy, as ``studio serve`` composes them) and headless Chromium 
 * ``GMM components`` dragged with the canvas's pixel ratio held at 1 (viser lowers it to 0.75
   when frames come slowly; each row's note says the ratio it ended at);
 * and so with the canvas antialiased as well (``?antialias=on``): the studio's page leaves
-  multisampling out where WebGL is rendered in software, as here (each row's note says which).
+  multisampling out where WebGL is rendered in software, as here (each row's note says which);
+* and the first row again (K back to "auto", from 105), with viser's own 250 ms of continuous
+  frames after every change (``?settle=250``): in software WebGL the studio's page keeps 50 ms.
 
 One step at a time (closed loop): the next input waits for the previous update. The browser
 time is from the input event's own time stamp (``event.timeStamp``: ``keydown`` or
@@ -180,23 +182,30 @@ def _drag_steps(
     return samples
 
 
-#: The canvas's pixel ratio (viser lowers it, to 0.75 at least, when frames come slowly) and
-#: whether its WebGL context multisamples (web_assets/studio_page.js: not in software WebGL).
+#: The canvas's pixel ratio (viser lowers it, to 0.75 at least, when frames come slowly),
+#: whether its WebGL context multisamples (web_assets/studio_page.js: not in software WebGL) and
+#: how long frames keep coming after a change (studio_page.js: 50 ms in software WebGL; None:
+#: viser's own 250 ms).
 _CANVAS = """() => {
   const c = window.__viserMutable.canvas;
   const gl = c.getContext('webgl2');
   return [c.width / Math.max(c.clientWidth, 1) / window.devicePixelRatio,
-          gl ? gl.getContextAttributes().antialias : null];
+          gl ? gl.getContextAttributes().antialias : null,
+          (window.__studioRenderer || {}).settleMs ?? null];
 }"""
 
 
 def _row(page: Any, what: str, samples: list[tuple[float, float]], note: str) -> BenchRow:
-    """A row of browser latencies; the note says the canvas's pixel ratio at the row's end and
-    whether it was antialiased."""
+    """A row of browser latencies; the note says the canvas's pixel ratio at the row's end,
+    whether it was antialiased and for how long frames came after a change."""
     with contextlib.suppress(Exception):
-        ratio, aa = page.evaluate(_CANVAS)
+        ratio, aa, settle = page.evaluate(_CANVAS)
         aa_ = "on" if aa else "off"
-        note = f"{note}; canvas pixel ratio {ratio:.3g} at the end, antialiasing {aa_}"
+        frames = "250 (viser's)" if settle is None else f"{settle:g}"
+        note = (
+            f"{note}; canvas pixel ratio {ratio:.3g} at the end, antialiasing {aa_}, "
+            f"frames for {frames} ms after a change"
+        )
     br = np.array([s[0] for s in samples])
     sv = np.array([s[1] for s in samples if math.isfinite(s[1])])
     p95 = float(np.percentile(br, 95)) if len(br) else math.nan
@@ -338,6 +347,30 @@ def run(*, quick: bool = False) -> list[BenchRow]:
                             f"as the row `GMM components, dragged`, the page opened with {query}",
                         )
                     )
+
+                # The first row again with viser's own 250 ms of frames after every change
+                # (studio_page.js keeps 50 ms in software WebGL): K back to "auto", the page
+                # reopened with ?settle=250, Stiffness dragged over the same range from 105
+                # (not 100: values the first row left in the pipeline's caches would not be
+                # computed again).
+                hub.patch_params(
+                    sid, {"skill.n_components": "auto", "skill.stiffness": 105.0}
+                ).result()
+                hub.learn(sid).result()
+                b.open_studio(page, svc.url.rstrip("/") + "/?settle=250")
+                page.evaluate(_INSTRUMENT)
+                b.tab(page, "Learn")
+                time.sleep(0.5)
+                samples = _drag_steps(page, studio, "Stiffness", "skill.stiffness", [1] * steps)
+                rows.append(
+                    _row(
+                        page,
+                        "Stiffness, dragged, K auto, viser's 250 ms of frames",
+                        samples,
+                        "as the row `Stiffness, dragged, K auto`, the page opened with "
+                        "?settle=250 (viser draws for 250 ms after every change)",
+                    )
+                )
         finally:
             if svc is not None:
                 with contextlib.suppress(Exception):

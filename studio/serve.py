@@ -15,7 +15,10 @@ the page, the API and the scene's WebSocket all pass the same token check
 (:class:`studio.api.auth.TokenAuth`). The page is viser's own client (the installed package's
 ``client/build/index.html``, so client and server versions match); its WebSocket, which the
 client opens on the address it was loaded from, is proxied to the viser server, which listens
-on loopback only and is never the public entry.
+on loopback only and is never the public entry. Nor is it a back door for the machine's other
+processes: it answers only requests that carry this service's key
+(:data:`SCENE_KEY_HEADER`, a random value made for each service, which only the proxy sends;
+:func:`keyed_viser_server`).
 
 Off loopback a token is required (as for ``studio api``); a browser opens
 ``http://HOST:PORT/?token=T`` once and gets it back as an HttpOnly, SameSite=Strict cookie that
@@ -26,13 +29,17 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import hmac
 import io
 import logging
 import os
+import secrets
 import socket
 import threading
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from http import HTTPStatus
 from pathlib import Path
+from typing import Any
 
 import viser
 from fastapi import FastAPI, WebSocket
@@ -68,13 +75,64 @@ def studio_html() -> bytes:
     return html[:at] + script + html[at:]
 
 
-def mount_studio(app: FastAPI, viser_port: int, *, viser_host: str = "127.0.0.1") -> None:
+#: The header that carries a service's key to its inner viser server (:func:`keyed_viser_server`).
+SCENE_KEY_HEADER = "X-Studio-Scene-Key"
+
+
+@contextlib.contextmanager
+def _keyed_websocket_serve(key: str) -> Iterator[None]:
+    """While it lasts, ``websockets.asyncio.server.serve`` (what viser's server listens with)
+    refuses, with 403, every request (page or WebSocket) without ``key`` in
+    :data:`SCENE_KEY_HEADER`.
+
+    viser 1.1 has no hook for its handshake; the refusal is added to the ``process_request``
+    it passes (which serves its client's files), at the one call that starts its listener.
+    """
+    import websockets.asyncio.server as ws_server
+
+    original = ws_server.serve
+
+    def serve(handler: Any, *args: Any, process_request: Any = None, **kwargs: Any) -> Any:
+        def check(connection: Any, request: Any) -> Any:
+            given = request.headers.get(SCENE_KEY_HEADER, "")
+            if not hmac.compare_digest(given.encode(), key.encode()):
+                return connection.respond(HTTPStatus.FORBIDDEN, "the studio's scene server\n")
+            return None if process_request is None else process_request(connection, request)
+
+        return original(handler, *args, process_request=check, **kwargs)
+
+    ws_server.serve = serve  # type: ignore[assignment,misc]
+    try:
+        yield
+    finally:
+        ws_server.serve = original  # type: ignore[misc]
+
+
+def keyed_viser_server(key: str) -> viser.ViserServer:
+    """A viser server on 127.0.0.1 (a port the OS picks) that answers only requests carrying
+    ``key`` in :data:`SCENE_KEY_HEADER`: the studio's proxy (:func:`mount_studio`) sends it,
+    other local processes do not have it.
+
+    ``ViserServer`` binds its listener before it returns (its thread signals once bound), so
+    the patched ``serve`` of :func:`_keyed_websocket_serve` is in place exactly for that call.
+    """
+    # Its banner (printed even with verbose=False) would advertise that inner address.
+    with _keyed_websocket_serve(key), contextlib.redirect_stdout(io.StringIO()):
+        return viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+
+
+def mount_studio(
+    app: FastAPI, viser_port: int, *, viser_host: str = "127.0.0.1", viser_key: str | None = None
+) -> None:
     """Serve viser's client at ``/`` and proxy the WebSocket at ``/`` to the viser server.
 
     Both routes are behind the app's middleware (the token check of ``create_app``).
+    ``viser_key``: the inner server's key (:func:`keyed_viser_server`), sent with each
+    upstream connection.
     """
     html = studio_html()
     upstream_url = f"ws://{viser_host}:{viser_port}"
+    upstream_headers = {SCENE_KEY_HEADER: viser_key} if viser_key else None
 
     @app.get("/", include_in_schema=False)
     async def studio_page() -> HTMLResponse:
@@ -92,6 +150,7 @@ def mount_studio(app: FastAPI, viser_port: int, *, viser_host: str = "127.0.0.1"
                 max_size=None,
                 compression=None,
                 open_timeout=10,
+                additional_headers=upstream_headers,
             )
         except (OSError, websockets.exceptions.WebSocketException) as exc:
             log.error("studio: the scene server did not answer: %s", exc)
@@ -212,10 +271,10 @@ class StudioService:
         self.token = token
         self.socks = list(sockets) if sockets else bind_sockets(host, port, api_port)
         try:
-            # Loopback only: the public entry is the app's proxy, behind the token check. Its
-            # banner (printed even with verbose=False) would advertise that inner address.
-            with contextlib.redirect_stdout(io.StringIO()):
-                self.viser = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+            # Loopback only, and keyed: the public entry is the app's proxy, behind the token
+            # check, and the proxy alone has the key.
+            self._scene_key = secrets.token_urlsafe(32)
+            self.viser = keyed_viser_server(self._scene_key)
         except BaseException:
             for s in self.socks:
                 s.close()
@@ -230,7 +289,7 @@ class StudioService:
                 s.close()
             raise
         self.app = create_app(hub, token=token, max_upload_bytes=max_upload_bytes)
-        mount_studio(self.app, self.viser.get_port())
+        mount_studio(self.app, self.viser.get_port(), viser_key=self._scene_key)
         self.server = make_server(self.app)
         self._thread: threading.Thread | None = None
 

@@ -19,7 +19,14 @@ from websockets.sync.client import connect
 
 from studio.errors import ConfigError, InputFileError
 from studio.hub import Hub
-from studio.serve import CLIENT_HTML, PAGE_SCRIPT, StudioService, open_session, studio_html
+from studio.serve import (
+    CLIENT_HTML,
+    PAGE_SCRIPT,
+    SCENE_KEY_HEADER,
+    StudioService,
+    open_session,
+    studio_html,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 TOKEN = "s3cret-token"
@@ -101,6 +108,25 @@ def test_one_token_check_covers_page_api_and_websocket(guarded: Any) -> None:
     ) as ws:
         assert ws.subprotocol == PROTOCOL
         assert isinstance(ws.recv(timeout=10), bytes)
+
+
+def test_the_inner_scene_server_answers_only_the_proxy(guarded: Any) -> None:
+    """viser listens on loopback for the proxy; another local process, token or not, gets 403
+    for its page and its WebSocket (studio.serve.keyed_viser_server)."""
+    import websockets.asyncio.server as ws_server
+
+    inner = f"127.0.0.1:{guarded.viser.get_port()}"
+    assert httpx.get(f"http://{inner}/").status_code == 403
+    bearer = {"Authorization": f"Bearer {TOKEN}", "Cookie": f"studio_token={TOKEN}"}
+    for headers in (None, bearer, {SCENE_KEY_HEADER: "a-guess"}):
+        with pytest.raises(InvalidStatus, match="403"):
+            connect(f"ws://{inner}/", subprotocols=[PROTOCOL], additional_headers=headers).close()
+    # The proxy's own connection carries the key (the cookie test above goes through it).
+    key = {SCENE_KEY_HEADER: guarded._scene_key}
+    with connect(f"ws://{inner}/", subprotocols=[PROTOCOL], additional_headers=key) as ws:
+        assert isinstance(ws.recv(timeout=10), bytes)
+    # The key check was added to viser's listener alone: websockets' serve is itself again.
+    assert ws_server.serve.__module__ == "websockets.asyncio.server"
 
 
 def test_the_command_prints_both_addresses_and_stops_on_ctrl_c(tmp_path: Path) -> None:

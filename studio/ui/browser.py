@@ -224,7 +224,8 @@ def choose(page: Any, label: str, option: str, timeout: float = 30.0) -> None:
     A forced click lands where the control is at that instant; while a panel above it folds or
     unfolds (Mantine animates the height) the control moves and the click can miss, leaving the
     dropdown shut (seen in CI: ``option "8x"`` never appeared). So the click is repeated until
-    the option shows, and a dropdown that did open is never clicked shut again.
+    the option shows, and a dropdown that did open is never clicked shut again. It returns
+    once the dropdown has gone.
     """
     field = control(page, label)
     item = page.get_by_role("option", name=option, exact=True)
@@ -241,6 +242,9 @@ def choose(page: Any, label: str, option: str, timeout: float = 30.0) -> None:
         if page.get_by_role("listbox").count():  # opened, but showing other options
             page.keyboard.press("Escape")
     click(item.first)
+    # the dropdown fades out over what lies below it: a forced click there would land on it
+    with contextlib.suppress(Exception):
+        page.get_by_role("listbox").first.wait_for(state="hidden", timeout=5000)
 
 
 def node_props(page: Any, name: str, prop: str) -> list[float] | None:

@@ -49,7 +49,7 @@ from starlette.websockets import WebSocketDisconnect
 from studio.api.app import create_app
 from studio.api.auth import check_bind, check_token
 from studio.api.server import bind_socket, make_server
-from studio.errors import ConfigError, InputFileError
+from studio.errors import ConfigError, InputFileError, StudioError
 from studio.hub import Hub
 
 log = logging.getLogger("studio.serve")
@@ -79,33 +79,39 @@ def studio_html() -> bytes:
 SCENE_KEY_HEADER = "X-Studio-Scene-Key"
 
 
+_KEYED_SERVE_LOCK = threading.Lock()  # one patched window at a time (the patch is global)
+
+
 @contextlib.contextmanager
-def _keyed_websocket_serve(key: str) -> Iterator[None]:
+def _keyed_websocket_serve(key: str) -> Iterator[list[bool]]:
     """While it lasts, ``websockets.asyncio.server.serve`` (what viser's server listens with)
     refuses, with 403, every request (page or WebSocket) without ``key`` in
-    :data:`SCENE_KEY_HEADER`.
+    :data:`SCENE_KEY_HEADER`; it yields a list that holds ``True`` once that ``serve`` was called.
 
     viser 1.1 has no hook for its handshake; the refusal is added to the ``process_request``
     it passes (which serves its client's files), at the one call that starts its listener.
     """
     import websockets.asyncio.server as ws_server
 
-    original = ws_server.serve
+    called: list[bool] = []
+    with _KEYED_SERVE_LOCK:
+        original = ws_server.serve
 
-    def serve(handler: Any, *args: Any, process_request: Any = None, **kwargs: Any) -> Any:
-        def check(connection: Any, request: Any) -> Any:
-            given = request.headers.get(SCENE_KEY_HEADER, "")
-            if not hmac.compare_digest(given.encode(), key.encode()):
-                return connection.respond(HTTPStatus.FORBIDDEN, "the studio's scene server\n")
-            return None if process_request is None else process_request(connection, request)
+        def serve(handler: Any, *args: Any, process_request: Any = None, **kwargs: Any) -> Any:
+            def check(connection: Any, request: Any) -> Any:
+                given = request.headers.get_all(SCENE_KEY_HEADER)
+                if len(given) != 1 or not hmac.compare_digest(given[0].encode(), key.encode()):
+                    return connection.respond(HTTPStatus.FORBIDDEN, "the studio's scene server\n")
+                return None if process_request is None else process_request(connection, request)
 
-        return original(handler, *args, process_request=check, **kwargs)
+            called.append(True)
+            return original(handler, *args, process_request=check, **kwargs)
 
-    ws_server.serve = serve  # type: ignore[assignment,misc]
-    try:
-        yield
-    finally:
-        ws_server.serve = original  # type: ignore[misc]
+        ws_server.serve = serve  # type: ignore[assignment,misc]
+        try:
+            yield called
+        finally:
+            ws_server.serve = original  # type: ignore[misc]
 
 
 def keyed_viser_server(key: str) -> viser.ViserServer:
@@ -117,8 +123,16 @@ def keyed_viser_server(key: str) -> viser.ViserServer:
     the patched ``serve`` of :func:`_keyed_websocket_serve` is in place exactly for that call.
     """
     # Its banner (printed even with verbose=False) would advertise that inner address.
-    with _keyed_websocket_serve(key), contextlib.redirect_stdout(io.StringIO()):
-        return viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    with _keyed_websocket_serve(key) as called, contextlib.redirect_stdout(io.StringIO()):
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    if not called:  # a viser that listens some other way: never serve it unguarded
+        server.stop()
+        raise StudioError(
+            f"viser {viser.__version__} did not start its listener through "
+            "websockets.asyncio.server.serve, so its scene server cannot be keyed; "
+            "install the viser version of constraints.txt"
+        )
+    return server
 
 
 def mount_studio(

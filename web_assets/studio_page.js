@@ -35,9 +35,10 @@
 // update waits for a frame boundary (a Stiffness drag: 210 ms p95 with 250 ms of frames, 105
 // with 50; docs/ui.md, "Measured"). viser's `requestRender` (a field of `__viserMutable`) is
 // replaced by one that asks React Three Fiber for a frame and keeps asking, from the scene's
-// onBeforeRender, for 50 ms: the frame that applies an update and the one after it. Changes
-// made through React ask for their own frames, camera moves sustain themselves, and viser's 1 Hz
-// heartbeat catches anything late. `?settle=MS` chooses the window on any renderer
+// onBeforeRender, for 50 ms and at least until two frames are drawn: the frame that applies an
+// update and the one after it (which draws what React's effects changed without asking, such as
+// a label's text). Changes made through React ask for their own frames, camera moves sustain
+// themselves, and viser's 1 Hz heartbeat catches anything late. `?settle=MS` chooses the window on any renderer
 // (`?settle=250`: viser's); with a GPU viser's own is kept. `__studioRenderer.settleMs` says
 // which (null: viser's).
 (() => {
@@ -101,9 +102,18 @@
   const info = window.__studioRenderer;
   let settleMs = null; // null: viser's own window
   let settleUntil = 0;
+  // Frames still owed to the last request: the one that applies it (viser drains its message
+  // queue inside a frame) and the one after, which draws what React and its effects then
+  // changed without asking for a frame (a label's new text), however late the first one came.
+  let owed = 0;
+  const invalidate = (scene) => {
+    const root = scene.__r3f && scene.__r3f.root;
+    if (root && root.getState) root.getState().invalidate();
+  };
   const hook = (scene, mutable) => {
+    const before = scene.onBeforeRender; // three's no-op, or whatever was set: still called
     let quad = null;
-    scene.onBeforeRender = () => {
+    const ours = function (...args) {
       const material = mutable.backgroundMaterial;
       if (material) {
         if (quad === null || quad.material !== material || quad.parent !== scene) {
@@ -111,17 +121,19 @@
         }
         if (quad !== null) quad.visible = Boolean(material.uniforms.enabled.value);
       }
-      if (settleMs !== null && performance.now() < settleUntil) invalidate(scene);
+      if (settleMs !== null) {
+        if (owed > 0) owed -= 1;
+        if (owed > 0 || performance.now() < settleUntil) invalidate(scene);
+      }
+      if (typeof before === "function") return before.apply(this, args);
     };
-    scene.onBeforeRender.__studio = true;
-  };
-  const invalidate = (scene) => {
-    const root = scene.__r3f && scene.__r3f.root;
-    if (root && root.getState) root.getState().invalidate();
+    ours.__studio = true;
+    scene.onBeforeRender = ours;
   };
   const shorten = (scene, mutable) => {
     const request = () => {
       settleUntil = performance.now() + settleMs;
+      owed = 2;
       invalidate(scene);
     };
     request.__studio = true;

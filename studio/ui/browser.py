@@ -219,13 +219,14 @@ def press(page: Any, label: str, key: str = "ArrowRight", times: int = 1) -> Non
 
 
 def choose(page: Any, label: str, option: str, timeout: float = 30.0) -> None:
-    """Pick ``option`` in the dropdown labelled ``label``.
+    """Pick ``option`` in the dropdown labelled ``label``; returns once the control shows it and
+    the dropdown has gone.
 
     A forced click lands where the control is at that instant; while a panel above it folds or
     unfolds (Mantine animates the height) the control moves and the click can miss, leaving the
-    dropdown shut (seen in CI: ``option "8x"`` never appeared). So the click is repeated until
-    the option shows, and a dropdown that did open is never clicked shut again. It returns
-    once the dropdown has gone.
+    dropdown shut (seen in CI: ``option "8x"`` never appeared), or land on a neighbouring
+    option. So the whole pick is repeated until the control's input shows ``option``; a
+    dropdown that did open but shows other options is shut with Escape first.
     """
     field = control(page, label)
     item = page.get_by_role("option", name=option, exact=True)
@@ -236,15 +237,20 @@ def choose(page: Any, label: str, option: str, timeout: float = 30.0) -> None:
         with contextlib.suppress(Exception):
             item.first.wait_for(state="visible", timeout=3000)
         if item.count() and item.first.is_visible():
-            break
+            click(item.first)
+            # the dropdown fades out over what lies below it: a forced click there would land
+            # on it
+            with contextlib.suppress(Exception):
+                page.get_by_role("listbox").first.wait_for(state="hidden", timeout=5000)
+            with contextlib.suppress(AssertionError):
+                wait_for(lambda: field.input_value() == option, timeout=2.0)
+                return
         if time.monotonic() > deadline:
-            raise AssertionError(f"the option {option!r} of {label!r} never showed")
+            raise AssertionError(
+                f"{label!r} does not show {option!r} (it shows {field.input_value()!r})"
+            )
         if page.get_by_role("listbox").count():  # opened, but showing other options
             page.keyboard.press("Escape")
-    click(item.first)
-    # the dropdown fades out over what lies below it: a forced click there would land on it
-    with contextlib.suppress(Exception):
-        page.get_by_role("listbox").first.wait_for(state="hidden", timeout=5000)
 
 
 def node_props(page: Any, name: str, prop: str) -> list[float] | None:

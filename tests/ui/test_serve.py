@@ -118,7 +118,8 @@ def test_the_inner_scene_server_answers_only_the_proxy(guarded: Any) -> None:
     inner = f"127.0.0.1:{guarded.viser.get_port()}"
     assert httpx.get(f"http://{inner}/").status_code == 403
     bearer = {"Authorization": f"Bearer {TOKEN}", "Cookie": f"studio_token={TOKEN}"}
-    for headers in (None, bearer, {SCENE_KEY_HEADER: "a-guess"}):
+    twice = [(SCENE_KEY_HEADER, guarded._scene_key)] * 2
+    for headers in (None, bearer, {SCENE_KEY_HEADER: "a-guess"}, twice):
         with pytest.raises(InvalidStatus, match="403"):
             connect(f"ws://{inner}/", subprotocols=[PROTOCOL], additional_headers=headers).close()
     # The proxy's own connection carries the key (the cookie test above goes through it).
@@ -127,6 +128,23 @@ def test_the_inner_scene_server_answers_only_the_proxy(guarded: Any) -> None:
         assert isinstance(ws.recv(timeout=10), bytes)
     # The key check was added to viser's listener alone: websockets' serve is itself again.
     assert ws_server.serve.__module__ == "websockets.asyncio.server"
+
+
+def test_a_viser_that_listens_some_other_way_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Fail closed: if viser's listener did not pass through the keyed ``serve``, no unguarded
+    scene server is left running."""
+    import contextlib
+
+    import studio.serve as serve_module
+    from studio.errors import StudioError
+
+    @contextlib.contextmanager
+    def unkeyed(key: str) -> Any:
+        yield []  # as if viser had started its listener by some other call
+
+    monkeypatch.setattr(serve_module, "_keyed_websocket_serve", unkeyed)
+    with pytest.raises(StudioError, match="cannot be keyed"):
+        serve_module.keyed_viser_server("k")
 
 
 def test_the_command_prints_both_addresses_and_stops_on_ctrl_c(tmp_path: Path) -> None:

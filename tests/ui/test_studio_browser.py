@@ -205,16 +205,35 @@ _BACKGROUND_QUAD = """() => {
     return quad ? quad.visible : null;
 }"""
 
-#: Frames drawn in the second after one render request, once the page has been quiet 0.5 s.
+#: After one render request (the page quiet for 0.5 s first): when each frame drawn within the
+#: next second started, in ms from the request (R3F's frame counter, checked every animation
+#: frame).
 _FRAMES_AFTER_ONE_REQUEST = """async () => {
     const m = window.__viserMutable;
     const info = m.scene.__r3f.root.getState().gl.info.render;
     await new Promise((r) => setTimeout(r, 500));
-    const before = info.frame;
+    const times = [];
+    let seen = info.frame;
+    const t0 = performance.now();
+    const watch = (t) => {
+        if (info.frame !== seen) { seen = info.frame; times.push(t - t0); }
+        if (performance.now() - t0 < 1000) requestAnimationFrame(watch);
+    };
     m.requestRender();
-    await new Promise((r) => setTimeout(r, 1000));
-    return info.frame - before;
+    requestAnimationFrame(watch);
+    await new Promise((r) => setTimeout(r, 1100));
+    return times;
 }"""
+
+
+def _burst_ms(times: list[float]) -> float:
+    """When the burst of frames after a request ended: the last frame before a 150 ms gap."""
+    end = times[0]
+    for t in times[1:]:
+        if t - end > 150.0:
+            break
+        end = t
+    return end
 
 
 def test_software_webgl_draws_only_what_shows_and_stops_drawing_soon(
@@ -234,13 +253,18 @@ def test_software_webgl_draws_only_what_shows_and_stops_drawing_soon(
 
     assert page.evaluate("() => window.__studioRenderer.settleMs") == 50
     assert page.evaluate("() => window.__viserMutable.requestRender.__studio") is True
-    # 33 ms a frame here: 50 ms of frames and the 1 Hz heartbeat are at most 4 frames; viser's
-    # own 250 ms window draws about 8.
-    assert page.evaluate(_FRAMES_AFTER_ONE_REQUEST) <= 4
+    # At least the frame that applies a change and the one after it; then drawing stops soon
+    # after 50 ms (a frame takes about 33 ms here). viser's 1 Hz heartbeat may fall just after
+    # the burst and seem to lengthen it: the shortest of three tries.
+    tries = [page.evaluate(_FRAMES_AFTER_ONE_REQUEST) for _ in range(3)]
+    assert all(len(t) >= 2 for t in tries), tries
+    assert min(_burst_ms(t) for t in tries) < 240.0, tries
+    # viser's own window draws for 250 ms after the request whatever the load
     small.bring_to_front()  # a tab behind another draws no frames
     b.open_studio(small, service.url + "?settle=250")
     b.wait_for(lambda: small.evaluate("() => window.__studioRenderer.settleMs") == 250)
-    assert small.evaluate(_FRAMES_AFTER_ONE_REQUEST) >= 5
+    times = small.evaluate(_FRAMES_AFTER_ONE_REQUEST)
+    assert _burst_ms(times) >= 230.0, times
     small.goto("about:blank")
     page.bring_to_front()
 

@@ -264,7 +264,7 @@ def test_software_webgl_draws_only_what_shows_and_stops_drawing_soon(
     b.open_studio(small, service.url + "?settle=250")
     b.wait_for(lambda: small.evaluate("() => window.__studioRenderer.settleMs") == 250)
     times = small.evaluate(_FRAMES_AFTER_ONE_REQUEST)
-    assert _burst_ms(times) >= 230.0, times
+    assert len(times) >= 2 and _burst_ms(times) >= 230.0, times
     small.goto("about:blank")
     page.bring_to_front()
 

@@ -60,8 +60,7 @@ DEFAULT_API_PORT = 8000
 DEFAULT_SESSION = "c_shape"
 #: viser's prebuilt client (same version as the server: the client refuses a mismatch).
 CLIENT_HTML = Path(viser.__file__).parent / "client" / "build" / "index.html"
-#: The studio's one addition to that page (keys on a panel control stay in the panel; no
-#: multisampling in software-rendered WebGL).
+#: The studio's one addition to that page (what it does: its header, and docs/ui.md).
 PAGE_SCRIPT = Path(__file__).resolve().parents[1] / "web_assets" / "studio_page.js"
 
 

@@ -77,6 +77,16 @@ _INSTRUMENT = """() => {
 }"""
 
 
+def _open_learn(page: Any, url: str, query: str = "") -> None:
+    """(Re)open the studio at ``url`` + ``query``, instrumented, on its Learn tab."""
+    from studio.ui import browser as b
+
+    b.open_studio(page, url.rstrip("/") + "/" + query)
+    page.evaluate(_INSTRUMENT)
+    b.tab(page, "Learn")
+    time.sleep(0.5)
+
+
 def _skipped(why: str) -> list[BenchRow]:
     return [
         BenchRow(
@@ -201,10 +211,10 @@ def _row(page: Any, what: str, samples: list[tuple[float, float]], note: str) ->
     with contextlib.suppress(Exception):
         ratio, aa, settle = page.evaluate(_CANVAS)
         aa_ = "on" if aa else "off"
-        frames = "250 (viser's)" if settle is None else f"{settle:g}"
+        frames = "250 ms (viser's)" if settle is None else f"{settle:g} ms"
         note = (
             f"{note}; canvas pixel ratio {ratio:.3g} at the end, antialiasing {aa_}, "
-            f"frames for {frames} ms after a change"
+            f"frames for {frames} after a change"
         )
     br = np.array([s[0] for s in samples])
     sv = np.array([s[1] for s in samples if math.isfinite(s[1])])
@@ -246,10 +256,7 @@ def run(*, quick: bool = False) -> list[BenchRow]:
             studio = svc.studio
             with b.chromium() as ctx:
                 page = ctx.pages[0]
-                b.open_studio(page, svc.url)
-                page.evaluate(_INSTRUMENT)
-                b.tab(page, "Learn")
-                time.sleep(0.5)
+                _open_learn(page, svc.url)
 
                 # Stiffness dragged on the example as it opens (K "auto"): each step's new path
                 # is the preview at the K chosen last; the rule's own answer follows (and is
@@ -332,10 +339,7 @@ def run(*, quick: bool = False) -> list[BenchRow]:
                     ("?fixedDpr=1", "pixel ratio held at 1"),
                     ("?fixedDpr=1&antialias=on", "pixel ratio 1 and antialiased"),
                 ):
-                    b.open_studio(page, svc.url.rstrip("/") + "/" + query)
-                    page.evaluate(_INSTRUMENT)
-                    b.tab(page, "Learn")
-                    time.sleep(0.5)
+                    _open_learn(page, svc.url, query)
                     samples = _drag_steps(
                         page, studio, "GMM components", "skill.n_components", k_moves
                     )
@@ -357,10 +361,7 @@ def run(*, quick: bool = False) -> list[BenchRow]:
                     sid, {"skill.n_components": "auto", "skill.stiffness": 105.0}
                 ).result()
                 hub.learn(sid).result()
-                b.open_studio(page, svc.url.rstrip("/") + "/?settle=250")
-                page.evaluate(_INSTRUMENT)
-                b.tab(page, "Learn")
-                time.sleep(0.5)
+                _open_learn(page, svc.url, "?settle=250")
                 samples = _drag_steps(page, studio, "Stiffness", "skill.stiffness", [1] * steps)
                 rows.append(
                     _row(
